@@ -1,0 +1,308 @@
+//! The two-layer neural-network compensator of Section 4: its output
+//! (eq. 32) and its on-line update laws (eqs. 38-41).
+//!
+//! Sizes come from the configuration, storage does not: the weights live in
+//! fixed-capacity nalgebra matrices of `MAX_INPUTS` x `MAX_HIDDEN` and only the
+//! configured corner is used, so the compensator never allocates after
+//! construction. Entries outside the configured corner stay exactly zero.
+
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+/// Most inputs the network accepts (capacity of the storage).
+pub const MAX_INPUTS: usize = 12;
+/// Most hidden units the network accepts (capacity of the storage).
+pub const MAX_HIDDEN: usize = 32;
+
+/// Activation function `f` of the hidden layer (the paper does not name one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Activation {
+    /// `f(x) = 1 / (1 + e^-x)`, `f' = f (1 - f)`.
+    #[default]
+    Sigmoid,
+    /// `f(x) = tanh x`, `f' = 1 - f^2`.
+    Tanh,
+}
+
+impl Activation {
+    /// `(f(x), f'(x))`.
+    fn eval(self, x: f64) -> (f64, f64) {
+        match self {
+            Self::Sigmoid => {
+                let f = 1.0 / (1.0 + (-x).exp());
+                (f, f * (1.0 - f))
+            }
+            Self::Tanh => {
+                let f = x.tanh();
+                (f, 1.0 - f * f)
+            }
+        }
+    }
+}
+
+/// How the weights start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightInit {
+    /// Every weight and bias uniform in `[-range, range]` (the paper: 0.5).
+    #[default]
+    Uniform,
+    /// Hidden layer uniform as above, output layer (`W2`, `b2`) zero, so the
+    /// network starts with zero output and only adds what it learns.
+    ZeroOutput,
+}
+
+/// Sizes, gains and safety bound of a compensator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompensatorSpec {
+    /// Number of inputs `dim x` (at most [`MAX_INPUTS`]).
+    pub inputs: usize,
+    /// Number of hidden units `n_H` (at most [`MAX_HIDDEN`]).
+    pub hidden: usize,
+    /// Hidden-layer activation.
+    pub activation: Activation,
+    /// `Gamma1 = gamma1 I_(n_H)` in 1/s (continuous-time learning gain).
+    pub gamma1: f64,
+    /// `Gamma2 = gamma2 I_n` in 1/s.
+    pub gamma2: f64,
+    /// Sample time `T` in s: each update adds `T` times the rate of eqs. (38)-(41).
+    pub sample_period_s: f64,
+    /// How the weights start.
+    pub init: WeightInit,
+    /// Half-width of the uniform initial distribution.
+    pub init_range: f64,
+    /// Seed of the initial weights.
+    pub seed: u64,
+    /// The network freezes (output zero, no more learning) when the norm of
+    /// all its weights passes this bound or any weight is not finite.
+    pub weight_norm_bound: f64,
+}
+
+/// Why the compensator stopped learning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FreezeReason {
+    /// A weight became NaN or infinite.
+    NonFinite,
+    /// The weight norm passed `weight_norm_bound`.
+    NormBound,
+}
+
+/// Gradient of the scalar `e^T v(W, x)` with respect to each weight, for a
+/// fixed input `x` and a fixed vector `e`. The update laws (38)-(41) are
+/// `dW/dt = -Gamma * gradient` with `e = Q E2^T s`.
+#[derive(Debug, Clone, Copy)]
+pub struct Gradient<const N: usize> {
+    /// `d(e^T v)/dW1 = (f'(theta) W2^T e) x^T`.
+    pub w1: SMatrix<f64, MAX_HIDDEN, MAX_INPUTS>,
+    /// `d(e^T v)/db1 = f'(theta) W2^T e`.
+    pub b1: SVector<f64, MAX_HIDDEN>,
+    /// `d(e^T v)/dW2 = e f(theta)^T`.
+    pub w2: SMatrix<f64, N, MAX_HIDDEN>,
+    /// `d(e^T v)/db2 = e`.
+    pub b2: SVector<f64, N>,
+}
+
+/// The two-layer network `v = W2 f(W1 x + b1) + b2` with `N` outputs (one per
+/// joint), eq. (32).
+#[derive(Debug, Clone)]
+pub struct Compensator<const N: usize> {
+    spec: CompensatorSpec,
+    w1: SMatrix<f64, MAX_HIDDEN, MAX_INPUTS>,
+    b1: SVector<f64, MAX_HIDDEN>,
+    w2: SMatrix<f64, N, MAX_HIDDEN>,
+    b2: SVector<f64, N>,
+    frozen: Option<FreezeReason>,
+}
+
+impl<const N: usize> Compensator<N> {
+    /// A network with weights drawn from `spec.seed`. Sizes must already be
+    /// validated (the configuration does); out-of-capacity sizes are clamped.
+    pub fn new(spec: CompensatorSpec) -> Self {
+        let spec = CompensatorSpec {
+            inputs: spec.inputs.clamp(1, MAX_INPUTS),
+            hidden: spec.hidden.clamp(1, MAX_HIDDEN),
+            ..spec
+        };
+        let mut rng = SplitMix64(spec.seed);
+        let mut draw = || spec.init_range * (2.0 * rng.next_unit() - 1.0);
+        let mut net = Self {
+            spec,
+            w1: SMatrix::zeros(),
+            b1: SVector::zeros(),
+            w2: SMatrix::zeros(),
+            b2: SVector::zeros(),
+            frozen: None,
+        };
+        for h in 0..spec.hidden {
+            for i in 0..spec.inputs {
+                net.w1[(h, i)] = draw();
+            }
+            net.b1[h] = draw();
+        }
+        // The output layer is drawn in both modes, so that the hidden layer of
+        // a zero-output network equals that of a uniform one with the same seed.
+        let keep_output = spec.init == WeightInit::Uniform;
+        for o in 0..N {
+            for h in 0..spec.hidden {
+                let w = draw();
+                net.w2[(o, h)] = if keep_output { w } else { 0.0 };
+            }
+        }
+        for o in 0..N {
+            let b = draw();
+            net.b2[o] = if keep_output { b } else { 0.0 };
+        }
+        net
+    }
+
+    /// The specification the network was built with.
+    pub fn spec(&self) -> &CompensatorSpec {
+        &self.spec
+    }
+
+    /// Eq. (32): `v = W2 f(W1 x + b1) + b2`, or zero once frozen. Only the
+    /// first `spec.inputs` entries of `x` are read.
+    ///
+    /// Real-time safe: no allocation, no I/O.
+    pub fn output(&self, x: &SVector<f64, MAX_INPUTS>) -> SVector<f64, N> {
+        if self.frozen.is_some() {
+            return SVector::zeros();
+        }
+        let (f, _) = self.hidden_layer(x);
+        self.w2 * f + self.b2
+    }
+
+    /// Gradient of `e^T v(W, x)` with respect to every weight (see
+    /// [`Gradient`]).
+    pub fn gradient(&self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>) -> Gradient<N> {
+        let (f, f_prime) = self.hidden_layer(x);
+        let back = self.w2.transpose() * e;
+        let mut delta = SVector::<f64, MAX_HIDDEN>::zeros();
+        for h in 0..self.spec.hidden {
+            delta[h] = f_prime[h] * back[h];
+        }
+        let mut w1 = SMatrix::<f64, MAX_HIDDEN, MAX_INPUTS>::zeros();
+        for h in 0..self.spec.hidden {
+            for i in 0..self.spec.inputs {
+                w1[(h, i)] = delta[h] * x[i];
+            }
+        }
+        Gradient {
+            w1,
+            b1: delta,
+            w2: e * f.transpose(),
+            b2: *e,
+        }
+    }
+
+    /// One sample of the update laws (38)-(41), Euler-discretised with the
+    /// sample time `T`:
+    ///
+    /// ```text
+    /// W1 += -T Gamma1 f'(theta) W2^T e x^T     (38)
+    /// W2 += -T Gamma2 e f(theta)^T             (39)
+    /// b1 += -T Gamma1 f'(theta) W2^T e         (40)
+    /// b2 += -T Gamma2 e                        (41)
+    /// ```
+    ///
+    /// with `e = Q E2^T s` (joint space). All four use the weights from
+    /// before this update. Freezes the network when a weight turns non-finite
+    /// or the norm passes the bound; a frozen network no longer changes.
+    ///
+    /// Real-time safe: no allocation, no I/O.
+    pub fn learn(&mut self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>) {
+        if self.frozen.is_some() {
+            return;
+        }
+        let g = self.gradient(x, e);
+        let k1 = self.spec.sample_period_s * self.spec.gamma1;
+        let k2 = self.spec.sample_period_s * self.spec.gamma2;
+        self.w1 -= g.w1 * k1;
+        self.b1 -= g.b1 * k1;
+        self.w2 -= g.w2 * k2;
+        self.b2 -= g.b2 * k2;
+        let all_finite = self.weights().all(f64::is_finite);
+        if !all_finite {
+            self.frozen = Some(FreezeReason::NonFinite);
+        } else if self.weight_norm() > self.spec.weight_norm_bound {
+            self.frozen = Some(FreezeReason::NormBound);
+        }
+    }
+
+    /// Frobenius norm of all weights and biases together.
+    pub fn weight_norm(&self) -> f64 {
+        self.weights().map(|w| w * w).sum::<f64>().sqrt()
+    }
+
+    /// `Some(reason)` once the network has frozen.
+    pub fn frozen(&self) -> Option<FreezeReason> {
+        self.frozen
+    }
+
+    /// Mutable access to the first-layer weights, for gradient checks.
+    pub fn w1_mut(&mut self) -> &mut SMatrix<f64, MAX_HIDDEN, MAX_INPUTS> {
+        &mut self.w1
+    }
+
+    /// Mutable access to the output-layer weights, for gradient checks.
+    pub fn w2_mut(&mut self) -> &mut SMatrix<f64, N, MAX_HIDDEN> {
+        &mut self.w2
+    }
+
+    /// Mutable access to the hidden biases, for gradient checks.
+    pub fn b1_mut(&mut self) -> &mut SVector<f64, MAX_HIDDEN> {
+        &mut self.b1
+    }
+
+    /// Mutable access to the output biases, for gradient checks.
+    pub fn b2_mut(&mut self) -> &mut SVector<f64, N> {
+        &mut self.b2
+    }
+
+    fn weights(&self) -> impl Iterator<Item = f64> + '_ {
+        self.w1
+            .iter()
+            .chain(self.b1.iter())
+            .chain(self.w2.iter())
+            .chain(self.b2.iter())
+            .copied()
+    }
+
+    /// `(f(theta), f'(theta))` with `theta = W1 x + b1`; zero beyond `hidden`.
+    fn hidden_layer(
+        &self,
+        x: &SVector<f64, MAX_INPUTS>,
+    ) -> (SVector<f64, MAX_HIDDEN>, SVector<f64, MAX_HIDDEN>) {
+        let mut f = SVector::<f64, MAX_HIDDEN>::zeros();
+        let mut f_prime = SVector::<f64, MAX_HIDDEN>::zeros();
+        for h in 0..self.spec.hidden {
+            let mut theta = self.b1[h];
+            for i in 0..self.spec.inputs {
+                theta += self.w1[(h, i)] * x[i];
+            }
+            (f[h], f_prime[h]) = self.spec.activation.eval(theta);
+        }
+        (f, f_prime)
+    }
+}
+
+/// SplitMix64 (Steele, Lea and Flood 2014): a tiny, portable generator, so
+/// that a seed gives the same weights on every platform and every release.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)` with 53 random bits.
+    fn next_unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}

@@ -1,0 +1,564 @@
+//! The TOML configuration: schema, documented defaults, validation and the
+//! presets shipped in `presets/`.
+//!
+//! A configuration is built in layers: a preset (complete), then optionally a
+//! user file on top of it (any subset of keys). Every struct rejects unknown
+//! keys, every missing key takes the value of [`Default`], and
+//! [`Config::validate`] checks every range and names the key and the value
+//! that are wrong.
+
+use std::fmt;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
+use crate::control_law::{NnInput, MAX_TAPS};
+use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
+use crate::trajectory::SineTrajectory;
+
+/// The presets shipped with the project: `(name, TOML text)`.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("paper-case1", include_str!("../presets/paper-case1.toml")),
+    ("paper-case2", include_str!("../presets/paper-case2.toml")),
+    ("tuned-case1", include_str!("../presets/tuned-case1.toml")),
+    ("tuned-case2", include_str!("../presets/tuned-case2.toml")),
+];
+
+/// Why a configuration could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// No preset has that name.
+    #[error("unknown preset `{name}`; the presets are: {known}")]
+    UnknownPreset {
+        /// The name asked for.
+        name: String,
+        /// The names that exist, comma-separated.
+        known: String,
+    },
+    /// A file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML does not parse or does not match the schema (unknown key,
+    /// wrong type, unknown variant); the message shows the key and its line.
+    #[error("invalid config {origin}: {message}")]
+    Parse {
+        /// The preset or file.
+        origin: String,
+        /// The parser's message, with the offending line.
+        message: String,
+    },
+    /// A value is out of its range.
+    #[error("invalid config: `{key}` = {value} {expected}")]
+    OutOfRange {
+        /// Dotted key, e.g. `controller.k_d`.
+        key: &'static str,
+        /// The value found.
+        value: String,
+        /// What the range is, e.g. "must be > 0".
+        expected: String,
+    },
+}
+
+/// The whole configuration of a run: one file feeds the simulator, the plant
+/// process and the controller process.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Free text: what this configuration is for.
+    pub description: String,
+    /// Duration and sampling.
+    pub run: RunConfig,
+    /// Kinematics shared by plant and controller (exactly known).
+    pub robot: FiveBarKinematics,
+    /// The simulated robot.
+    pub plant: PlantConfig,
+    /// The control law and its NN.
+    pub controller: ControllerConfig,
+    /// Desired position and force.
+    pub trajectory: SineTrajectory,
+}
+
+/// `[run]`: duration and sampling.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Simulated duration in s. Default 12 (the paper's figures). Range (0, 3600].
+    pub duration_s: f64,
+    /// Sample period `T` of the controller and of the plant's zero-order hold
+    /// in s. Default 0.001. Range [1e-5, 0.1].
+    pub sample_period_s: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            duration_s: 12.0,
+            sample_period_s: 0.001,
+        }
+    }
+}
+
+/// `[plant]`: the true robot and its integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// RK4 steps per sample. Default 10. Range [1, 1000].
+    pub substeps: u32,
+    /// Initial position along the wall `r_p(0)` in m, at rest. Default 0.35.
+    /// Must be reachable on the wall.
+    pub initial_position_m: f64,
+    /// True dynamics, eq. (43). Default the paper's robot with Coriolis
+    /// coefficient 0.467; 0.476 is the printed eq. (44).
+    pub dynamics: FiveBarDynamics,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            substeps: 10,
+            initial_position_m: 0.35,
+            dynamics: FiveBarDynamics::PAPER,
+        }
+    }
+}
+
+/// `[controller]`: gains of eqs. (26)-(28) and the nominal model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// `Lambda1` in 1/s. Default 30 (paper). Range > 0.
+    pub lambda1: f64,
+    /// `Lambda2` in m/(N s^2). Default 1 (paper). Range >= 0.
+    pub lambda2: f64,
+    /// `K_D` of the damping term. Default 1 (the paper's implicit gain). Range > 0.
+    pub k_d: f64,
+    /// `K_F` of `r2 = lambda_d - K_F e_f` in 1/s. Default 0 (plain reading).
+    /// Range [0, 1/T): above `1/T` the integral force loop is unstable.
+    pub k_f: f64,
+    /// Nominal dynamics `M^`, `C^`, `g^`. Default Case 1, eqs. (49)-(51).
+    pub nominal: FiveBarDynamics,
+    /// The NN compensator.
+    pub nn: NnConfig,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            lambda1: 30.0,
+            lambda2: 1.0,
+            k_d: 1.0,
+            k_f: 0.0,
+            nominal: FiveBarDynamics::NOMINAL_CASE1,
+            nn: NnConfig::default(),
+        }
+    }
+}
+
+/// `[controller.nn]`: the compensator of eqs. (32), (38)-(41).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NnConfig {
+    /// Run with the NN. Default true (`--no-nn` turns it off).
+    pub enabled: bool,
+    /// Input features. Default `delay-line` (the paper's).
+    pub input: NnInput,
+    /// Delay-line taps. Default 3. Range [1, 6].
+    pub taps: usize,
+    /// Hidden units `n_H`. Default 6. Range [1, 32].
+    pub hidden: usize,
+    /// Outputs: must equal the number of joints, 2.
+    pub outputs: usize,
+    /// Hidden activation: `sigmoid` (default) or `tanh`.
+    pub activation: Activation,
+    /// `uniform` (default, the paper's) or `zero-output`.
+    pub init: WeightInit,
+    /// Half-width of the uniform initial weights. Default 0.5. Range >= 0.
+    pub init_range: f64,
+    /// Seed of the initial weights. Default 1.
+    pub seed: u64,
+    /// `Gamma1 = gamma1 I` in 1/s, applied as a continuous-time gain (each
+    /// sample adds `T` times the rate). Default 0.04 (paper). Range >= 0.
+    pub gamma1: f64,
+    /// `Gamma2 = gamma2 I` in 1/s. Default 0.04 (paper). Range >= 0.
+    pub gamma2: f64,
+    /// Project the output onto the motion subspace. Default false.
+    pub project_output: bool,
+    /// Weight norm past which the NN freezes (output zero). Default 1000. Range > 0.
+    pub weight_norm_bound: f64,
+}
+
+impl Default for NnConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            input: NnInput::DelayLine,
+            taps: 3,
+            hidden: 6,
+            outputs: 2,
+            activation: Activation::Sigmoid,
+            init: WeightInit::Uniform,
+            init_range: 0.5,
+            seed: 1,
+            gamma1: 0.04,
+            gamma2: 0.04,
+            project_output: false,
+            weight_norm_bound: 1000.0,
+        }
+    }
+}
+
+impl Config {
+    /// The preset called `name`, validated.
+    pub fn preset(name: &str) -> Result<Self, ConfigError> {
+        Self::layered(name, None)
+    }
+
+    /// Preset `name` with the file at `overlay` (if any) on top, validated.
+    pub fn layered(name: &str, overlay: Option<&Path>) -> Result<Self, ConfigError> {
+        let text = preset_text(name)?;
+        let mut merged = parse_table(text, &format!("preset `{name}`"))?;
+        if let Some(path) = overlay {
+            let origin = path.display().to_string();
+            let user = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+                path: origin.clone(),
+                source,
+            })?;
+            merge(&mut merged, parse_table(&user, &origin)?);
+        }
+        let config: Config =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    origin: "after layering".into(),
+                    message: e.to_string(),
+                })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Parses one complete TOML text (missing keys take their defaults) and
+    /// validates it.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let config: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: "text".into(),
+            message: e.to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every range; the first violation is returned with its key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let run = &self.run;
+        check(
+            "run.duration_s",
+            run.duration_s,
+            run.duration_s > 0.0 && run.duration_s <= 3600.0,
+            "must be in (0, 3600]",
+        )?;
+        check(
+            "run.sample_period_s",
+            run.sample_period_s,
+            (1e-5..=0.1).contains(&run.sample_period_s),
+            "must be in [1e-5, 0.1]",
+        )?;
+
+        let robot = &self.robot;
+        check(
+            "robot.link1_m",
+            robot.link1_m,
+            robot.link1_m > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "robot.link2_m",
+            robot.link2_m,
+            robot.link2_m > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "robot.wall_x_m",
+            robot.wall_x_m,
+            robot.wall_x_m.is_finite(),
+            "must be finite",
+        )?;
+
+        let plant = &self.plant;
+        check(
+            "plant.substeps",
+            plant.substeps,
+            (1..=1000).contains(&plant.substeps),
+            "must be in [1, 1000]",
+        )?;
+        check_dynamics("plant.dynamics", &plant.dynamics)?;
+        let reachable = crate::setup::initial_configuration(self).is_some();
+        check(
+            "plant.initial_position_m",
+            plant.initial_position_m,
+            reachable,
+            "is not reachable on the wall (or singular)",
+        )?;
+
+        let c = &self.controller;
+        check(
+            "controller.lambda1",
+            c.lambda1,
+            c.lambda1 > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "controller.lambda2",
+            c.lambda2,
+            c.lambda2 >= 0.0,
+            "must be >= 0",
+        )?;
+        check("controller.k_d", c.k_d, c.k_d > 0.0, "must be > 0")?;
+        let k_f_max = 1.0 / run.sample_period_s;
+        check(
+            "controller.k_f",
+            c.k_f,
+            c.k_f >= 0.0 && c.k_f < k_f_max,
+            &format!("must be in [0, 1/T = {k_f_max})"),
+        )?;
+        check_dynamics("controller.nominal", &c.nominal)?;
+
+        let nn = &c.nn;
+        check(
+            "controller.nn.taps",
+            nn.taps,
+            (1..=MAX_TAPS).contains(&nn.taps),
+            &format!("must be in [1, {MAX_TAPS}]"),
+        )?;
+        check(
+            "controller.nn.hidden",
+            nn.hidden,
+            (1..=MAX_HIDDEN).contains(&nn.hidden),
+            &format!("must be in [1, {MAX_HIDDEN}]"),
+        )?;
+        check(
+            "controller.nn.outputs",
+            nn.outputs,
+            nn.outputs == 2,
+            "must be 2 (one per joint)",
+        )?;
+        let inputs = crate::setup::nn_wiring(self).input_count(1);
+        check(
+            "controller.nn.taps",
+            nn.taps,
+            inputs <= MAX_INPUTS,
+            &format!("gives more than {MAX_INPUTS} inputs"),
+        )?;
+        check(
+            "controller.nn.init_range",
+            nn.init_range,
+            nn.init_range >= 0.0 && nn.init_range.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.gamma1",
+            nn.gamma1,
+            nn.gamma1 >= 0.0 && nn.gamma1.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.gamma2",
+            nn.gamma2,
+            nn.gamma2 >= 0.0 && nn.gamma2.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.weight_norm_bound",
+            nn.weight_norm_bound,
+            nn.weight_norm_bound > 0.0,
+            "must be > 0",
+        )?;
+
+        let t = &self.trajectory;
+        check(
+            "trajectory.offset_m",
+            t.offset_m,
+            t.offset_m.is_finite(),
+            "must be finite",
+        )?;
+        check(
+            "trajectory.amplitude_m",
+            t.amplitude_m,
+            t.amplitude_m >= 0.0 && t.amplitude_m.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "trajectory.frequency_hz",
+            t.frequency_hz,
+            t.frequency_hz >= 0.0 && t.frequency_hz < 0.5 / run.sample_period_s,
+            "must be in [0, Nyquist)",
+        )?;
+        check(
+            "trajectory.force_n",
+            t.force_n,
+            t.force_n.is_finite(),
+            "must be finite",
+        )?;
+        Ok(())
+    }
+}
+
+/// The TOML text of preset `name`.
+pub fn preset_text(name: &str) -> Result<&'static str, ConfigError> {
+    PRESETS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+        .ok_or_else(|| ConfigError::UnknownPreset {
+            name: name.to_owned(),
+            known: PRESETS
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+}
+
+/// Parses `text` as a table and checks it against the schema on its own, so
+/// that a wrong key or type is reported with its line in its own file.
+fn parse_table(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {
+    let parse_error = |message: String| ConfigError::Parse {
+        origin: origin.to_owned(),
+        message,
+    };
+    toml::from_str::<Config>(text).map_err(|e| parse_error(e.to_string()))?;
+    text.parse::<toml::Table>()
+        .map_err(|e| parse_error(e.to_string()))
+}
+
+/// Overwrites `base` with `top`, table by table.
+fn merge(base: &mut toml::Table, top: toml::Table) {
+    for (key, value) in top {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(t)) => merge(b, t),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+fn check<T: fmt::Display>(
+    key: &'static str,
+    value: T,
+    ok: bool,
+    expected: &str,
+) -> Result<(), ConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            key,
+            value: value.to_string(),
+            expected: expected.to_owned(),
+        })
+    }
+}
+
+fn check_dynamics(prefix: &'static str, d: &FiveBarDynamics) -> Result<(), ConfigError> {
+    let (k11, k22, k12, kc) = match prefix {
+        "plant.dynamics" => (
+            "plant.dynamics.m11",
+            "plant.dynamics.m22",
+            "plant.dynamics.m12",
+            "plant.dynamics.coriolis",
+        ),
+        _ => (
+            "controller.nominal.m11",
+            "controller.nominal.m22",
+            "controller.nominal.m12",
+            "controller.nominal.coriolis",
+        ),
+    };
+    check(k11, d.m11, d.m11 > 0.0 && d.m11.is_finite(), "must be > 0")?;
+    check(k22, d.m22, d.m22 > 0.0 && d.m22.is_finite(), "must be > 0")?;
+    let bound = (d.m11 * d.m22).sqrt();
+    check(
+        k12,
+        d.m12,
+        d.m12.abs() < bound,
+        &format!("must satisfy |m12| < sqrt(m11 m22) = {bound:.4} (M positive definite)"),
+    )?;
+    check(kc, d.coriolis, d.coriolis.is_finite(), "must be finite")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_loads_and_validates() {
+        for (name, _) in PRESETS {
+            Config::preset(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+
+    #[test]
+    fn unknown_preset_names_the_choices() {
+        let err = Config::preset("case9").unwrap_err().to_string();
+        assert!(
+            err.contains("case9") && err.contains("tuned-case1"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let err = Config::from_toml("[controller]\nk_dd = 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("k_dd"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_value_names_key_and_value() {
+        let err = Config::from_toml("[controller]\nk_d = -3.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("controller.k_d") && err.contains("-3.5"),
+            "{err}"
+        );
+        let err = Config::from_toml("[controller.nn]\nhidden = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("controller.nn.hidden") && err.contains('0'),
+            "{err}"
+        );
+        let err = Config::from_toml("[run]\nsample_period_s = -0.001\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("run.sample_period_s") && err.contains("-0.001"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn wrong_type_shows_the_offending_line() {
+        let err = Config::from_toml("[controller]\nlambda1 = \"thirty\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("lambda1") && err.contains("thirty"), "{err}");
+    }
+
+    #[test]
+    fn defaults_are_the_paper_values() {
+        let c = Config::default();
+        assert_eq!(c.plant.dynamics.coriolis, 0.467);
+        assert_eq!((c.controller.lambda1, c.controller.lambda2), (30.0, 1.0));
+        assert_eq!((c.controller.nn.gamma1, c.controller.nn.hidden), (0.04, 6));
+        c.validate().expect("defaults are valid");
+    }
+}

@@ -1,0 +1,313 @@
+//! The control law of Section 3 (eqs. 24-28) with the NN compensator of
+//! Section 4 in the loop.
+//!
+//! One call of [`ControlLaw::update`] is one sample: it reads the measured
+//! joint state and contact force, updates the force integral and the combined
+//! reference, evaluates the model-based torque from the *nominal* dynamics,
+//! adds the NN output and lets the NN learn from `s`.
+
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+
+use crate::compensator::{Compensator, FreezeReason, MAX_INPUTS};
+use crate::model::{ConstraintKinematics, RobotDynamics};
+use crate::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
+use crate::trajectory::Desired;
+
+/// Most taps of the delay-line input.
+pub const MAX_TAPS: usize = 6;
+
+/// Scalar gains of eqs. (26)-(28). Each matrix gain is the scalar times the
+/// identity: `Lambda1 = lambda1 I`, `Lambda2 = lambda2 [I 0]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// `Lambda1` in 1/s, eq. (26).
+    pub lambda1: f64,
+    /// `Lambda2` in m/(N s^2), eq. (26): how the force integral bends the
+    /// position reference.
+    pub lambda2: f64,
+    /// Gain `K_D` of the damping term `-K_D Q E2^T s` of eq. (28), printed
+    /// as an implicit 1 (N m s/m).
+    pub k_d: f64,
+    /// Integral force gain `K_F` in 1/s of `r2 = lambda_d - K_F e_f` (NOTES.md
+    /// finding 3; 0 is the plain reading `r2 = lambda_d`).
+    pub k_f: f64,
+}
+
+/// What the network sees.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NnInput {
+    /// The paper's tapped delay line `[r_pr(t - k + 1), ..., r_pr(t)]` of the
+    /// combined reference, in samples (Section 5).
+    #[default]
+    DelayLine,
+    /// `[r_p, r_pr', r_pr'']`, the arguments the theory section gives the
+    /// uncertainty `eta` (eq. 30), with the measured position.
+    ReferenceState,
+}
+
+/// How the NN is wired into the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NnWiring {
+    /// Input features.
+    pub input: NnInput,
+    /// Number of delay-line taps (for [`NnInput::DelayLine`]).
+    pub taps: usize,
+    /// Project the NN output onto the motion subspace,
+    /// `v <- (I - J^T E1 Q^T) v` (NOTES.md finding 2).
+    pub project_output: bool,
+}
+
+impl NnWiring {
+    /// Number of network inputs for a robot with `p` free coordinates.
+    pub fn input_count(&self, p: usize) -> usize {
+        match self.input {
+            NnInput::DelayLine => self.taps * p,
+            NnInput::ReferenceState => 3 * p,
+        }
+    }
+}
+
+/// What the controller reads at a sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement<const N: usize, const M: usize> {
+    /// Time of the sample in s.
+    pub t_s: f64,
+    /// Joint angles in rad.
+    pub q: SVector<f64, N>,
+    /// Joint velocities in rad/s.
+    pub dq: SVector<f64, N>,
+    /// Measured contact force in N.
+    pub lambda: SVector<f64, M>,
+}
+
+/// Everything one sample of the law computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlOutput<const N: usize, const M: usize, const P: usize> {
+    /// Joint torque command `u` in N m, eq. (28).
+    pub u: SVector<f64, N>,
+    /// NN output `v` in N m as added to `u` (after projection; zero without NN).
+    pub v: SVector<f64, N>,
+    /// Task position `r_p` in m.
+    pub r_p: SVector<f64, P>,
+    /// Position error `e_p = r_p - r_pd` in m, eq. (24).
+    pub e_p: SVector<f64, P>,
+    /// Instantaneous force error `lambda - lambda_d` in N.
+    pub force_error: SVector<f64, M>,
+    /// Accumulated force error `e_f` in N s, eq. (25).
+    pub e_f: SVector<f64, M>,
+    /// Filtered error `s` in m/s, eq. (27).
+    pub s: SVector<f64, P>,
+    /// Constraint value `r_f` at the measured state in m.
+    pub r_f: SVector<f64, M>,
+}
+
+/// Why the law could not produce a torque.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ControlFault {
+    /// `[J; P]` is singular at the measured state.
+    #[error(transparent)]
+    Singular(#[from] SingularConfiguration),
+    /// The measurement contains NaN or infinity.
+    #[error("measurement is not finite at t = {t_s} s")]
+    NonFiniteMeasurement {
+        /// Time of the sample in s.
+        t_s: f64,
+    },
+    /// The computed torque is not finite.
+    #[error("computed torque is not finite at t = {t_s} s")]
+    NonFiniteTorque {
+        /// Time of the sample in s.
+        t_s: f64,
+    },
+}
+
+/// The controller's state between samples: the force integral, the combined
+/// reference and its delay line, and the NN.
+#[derive(Debug, Clone)]
+pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
+    nominal: D,
+    kinematics: K,
+    gains: Gains,
+    sample_period_s: f64,
+    wiring: NnWiring,
+    nn: Option<Compensator<N>>,
+    e_f: SVector<f64, M>,
+    r_pr: SVector<f64, P>,
+    /// Last `MAX_TAPS` values of `r_pr`, newest at `history[0]`.
+    history: [SVector<f64, P>; MAX_TAPS],
+    started: bool,
+}
+
+impl<D, K, const N: usize, const M: usize, const P: usize> ControlLaw<D, K, N, M, P>
+where
+    D: RobotDynamics<N>,
+    K: ConstraintKinematics<N, M, P>,
+{
+    /// A law with the given nominal model, exact kinematics and gains; `nn`
+    /// is `None` for the loop without compensator.
+    pub fn new(
+        nominal: D,
+        kinematics: K,
+        gains: Gains,
+        sample_period_s: f64,
+        wiring: NnWiring,
+        nn: Option<Compensator<N>>,
+    ) -> Self {
+        Self {
+            nominal,
+            kinematics,
+            gains,
+            sample_period_s,
+            wiring: NnWiring {
+                taps: wiring.taps.clamp(1, MAX_TAPS),
+                ..wiring
+            },
+            nn,
+            e_f: SVector::zeros(),
+            r_pr: SVector::zeros(),
+            history: [SVector::zeros(); MAX_TAPS],
+            started: false,
+        }
+    }
+
+    /// The compensator, if the law has one.
+    pub fn compensator(&self) -> Option<&Compensator<N>> {
+        self.nn.as_ref()
+    }
+
+    /// Norm of the NN weights (0 without NN).
+    pub fn nn_weight_norm(&self) -> f64 {
+        self.nn.as_ref().map_or(0.0, Compensator::weight_norm)
+    }
+
+    /// Why the NN froze, if it did.
+    pub fn nn_frozen(&self) -> Option<FreezeReason> {
+        self.nn.as_ref().and_then(Compensator::frozen)
+    }
+
+    /// One sample of eqs. (24)-(28) and of the update laws (38)-(41):
+    ///
+    /// ```text
+    /// e_p    = r_p - r_pd                                           (24)
+    /// e_f   += T (lambda - lambda_d)                                (25)
+    /// r_pr'  = r_pd' - Lambda1 e_p - Lambda2 e_f                    (26)
+    /// s      = r_p' - r_pr'                                         (27)
+    /// r_pr'' = r_pd'' - Lambda1 (r_p' - r_pd') - Lambda2 (lambda - lambda_d)
+    /// u      = M^ Q E2^T r_pr'' + C1^ E2^T r_pr' + g^
+    ///          - J^T r2 - K_D Q E2^T s + v                          (28)
+    /// r2     = lambda_d - K_F e_f
+    /// ```
+    ///
+    /// `M^`, `C1^ = M^ dQ/dt + C^ Q` and `g^` come from the nominal model;
+    /// `Q`, `J` from the exact kinematics. The NN output `v` uses the weights
+    /// from before this sample; then the weights learn from `e = Q E2^T s`.
+    ///
+    /// Real-time safe: no allocation, no I/O, no locks.
+    pub fn update(
+        &mut self,
+        meas: &Measurement<N, M>,
+        desired: &Desired<P, M>,
+    ) -> Result<ControlOutput<N, M, P>, ControlFault> {
+        let finite = meas
+            .q
+            .iter()
+            .chain(meas.dq.iter())
+            .chain(meas.lambda.iter())
+            .all(|x| x.is_finite());
+        if !finite {
+            return Err(ControlFault::NonFiniteMeasurement { t_s: meas.t_s });
+        }
+        let t = self.sample_period_s;
+        let frame = TaskFrame::<N, M, P>::new(&self.kinematics, &meas.q, &meas.dq)?;
+        let lambda1 = SMatrix::<f64, P, P>::identity() * self.gains.lambda1;
+        let lambda2 = SMatrix::<f64, P, M>::identity() * self.gains.lambda2;
+
+        let e_p = frame.r_p - desired.r_pd;
+        let force_error = meas.lambda - desired.lambda_d;
+        let e_f = self.e_f + force_error * t;
+        let dr_pr = desired.dr_pd - lambda1 * e_p - lambda2 * e_f;
+        let s = frame.dr_p - dr_pr;
+        let ddr_pr =
+            desired.ddr_pd - lambda1 * (frame.dr_p - desired.dr_pd) - lambda2 * force_error;
+        let r_pr = if self.started {
+            self.r_pr + dr_pr * t
+        } else {
+            self.history = [frame.r_p; MAX_TAPS];
+            frame.r_p
+        };
+
+        let nominal = ReducedDynamics::new(&self.nominal, &frame, &meas.q, &meas.dq);
+        let e2t = e2::<N, M, P>().transpose();
+        let q_e2t = frame.q_e2t();
+        let r2 = desired.lambda_d - e_f * self.gains.k_f;
+        let mut u = self.nominal.inertia(&meas.q) * q_e2t * ddr_pr
+            + nominal.c1 * e2t * dr_pr
+            + self.nominal.gravity(&meas.q)
+            - frame.j.transpose() * r2
+            - q_e2t * s * self.gains.k_d;
+
+        let mut history = self.history;
+        history.rotate_right(1);
+        history[0] = r_pr;
+        let mut v = SVector::<f64, N>::zeros();
+        if let Some(nn) = self.nn.as_mut() {
+            let x = features(&self.wiring, &history, &frame.r_p, &dr_pr, &ddr_pr);
+            v = nn.output(&x);
+            if self.wiring.project_output {
+                v = frame.motion_projector() * v;
+            }
+            nn.learn(&x, &(q_e2t * s));
+        }
+        u += v;
+        if u.iter().any(|x| !x.is_finite()) {
+            return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
+        }
+
+        self.e_f = e_f;
+        self.r_pr = r_pr;
+        self.history = history;
+        self.started = true;
+        Ok(ControlOutput {
+            u,
+            v,
+            r_p: frame.r_p,
+            e_p,
+            force_error,
+            e_f,
+            s,
+            r_f: frame.r_f,
+        })
+    }
+}
+
+/// The NN input vector for the configured features; unused entries are zero.
+fn features<const P: usize>(
+    wiring: &NnWiring,
+    history: &[SVector<f64, P>; MAX_TAPS],
+    r_p: &SVector<f64, P>,
+    dr_pr: &SVector<f64, P>,
+    ddr_pr: &SVector<f64, P>,
+) -> SVector<f64, MAX_INPUTS> {
+    let mut x = SVector::<f64, MAX_INPUTS>::zeros();
+    match wiring.input {
+        NnInput::DelayLine => {
+            // Oldest first, as the paper writes [r_pr(t-2), r_pr(t-1), r_pr(t)].
+            for k in 0..wiring.taps {
+                let sample = &history[wiring.taps - 1 - k];
+                for i in 0..P {
+                    x[k * P + i] = sample[i];
+                }
+            }
+        }
+        NnInput::ReferenceState => {
+            for i in 0..P {
+                x[i] = r_p[i];
+                x[P + i] = dr_pr[i];
+                x[2 * P + i] = ddr_pr[i];
+            }
+        }
+    }
+    x
+}

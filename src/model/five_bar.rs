@@ -1,0 +1,242 @@
+//! The paper's robot: a two-joint five-bar parallelogram linkage pressing on
+//! the rigid wall `x = 0.55 m` (eqs. 43-48).
+
+use nalgebra::{Matrix1x2, Matrix2, Vector1, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::{ConstraintKinematics, RobotDynamics};
+
+/// Printed Coriolis coefficient of eq. (44). It disagrees with the `0.467` of
+/// eq. (43), breaks Property 2 and makes the unforced robot gain or lose
+/// energy; kept only so that the printed model stays reachable.
+pub const PRINTED_CORIOLIS_COEFFICIENT: f64 = 0.476;
+
+/// Dynamics of the five-bar in the form of eqs. (43)-(45), with the four
+/// coefficients as parameters, so that the true robot (eq. 43) and the nominal
+/// models of Case 1 (eqs. 49-51) and Case 2 (eqs. 52-54) are one type:
+///
+/// ```text
+/// M(q) = [ m11                 -m12 cos(q2 - q1) ]
+///        [ -m12 cos(q2 - q1)    m22              ]
+/// C(q, q') = [ 0                        c sin(q2 - q1) q2' ]
+///            [ -c sin(q2 - q1) q1'      0                  ]
+/// g(q) = 0   (the robot moves in a horizontal plane)
+/// ```
+///
+/// Property 2 (`dM/dt - 2C` skew-symmetric) holds exactly when `c == m12`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiveBarDynamics {
+    /// `M11` in kg m^2.
+    pub m11: f64,
+    /// `M22` in kg m^2.
+    pub m22: f64,
+    /// Coupling coefficient of `M12 = -m12 cos(q2 - q1)` in kg m^2.
+    pub m12: f64,
+    /// Coefficient `c` of the Coriolis matrix in kg m^2.
+    pub coriolis: f64,
+}
+
+impl FiveBarDynamics {
+    /// The true robot, eq. (43), with the Coriolis coefficient `0.467` that
+    /// the Christoffel symbols of eq. (43) give (see NOTES.md).
+    pub const PAPER: Self = Self {
+        m11: 1.747,
+        m22: 1.439,
+        m12: 0.467,
+        coriolis: 0.467,
+    };
+    /// Nominal model of Case 1, eqs. (49)-(51).
+    pub const NOMINAL_CASE1: Self = Self {
+        m11: 1.0,
+        m22: 0.5,
+        m12: 0.2,
+        coriolis: 0.2,
+    };
+    /// Nominal model of Case 2, eqs. (52)-(54): constant inertia, no Coriolis.
+    pub const NOMINAL_CASE2: Self = Self {
+        m11: 1.0,
+        m22: 0.5,
+        m12: 0.0,
+        coriolis: 0.0,
+    };
+}
+
+impl Default for FiveBarDynamics {
+    fn default() -> Self {
+        Self::PAPER
+    }
+}
+
+impl RobotDynamics<2> for FiveBarDynamics {
+    /// Eq. (43).
+    fn inertia(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let off = -self.m12 * (q[1] - q[0]).cos();
+        Matrix2::new(self.m11, off, off, self.m22)
+    }
+
+    /// Eq. (44), with coefficient `self.coriolis`.
+    fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix2<f64> {
+        let k = self.coriolis * (q[1] - q[0]).sin();
+        Matrix2::new(0.0, k * dq[1], -k * dq[0], 0.0)
+    }
+
+    /// Eq. (45): zero.
+    fn gravity(&self, _q: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::zeros()
+    }
+
+    /// `d/dt (-m12 cos(q2 - q1)) = m12 sin(q2 - q1) (q2' - q1')` off the diagonal.
+    fn inertia_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix2<f64> {
+        let off = self.m12 * (q[1] - q[0]).sin() * (dq[1] - dq[0]);
+        Matrix2::new(0.0, off, off, 0.0)
+    }
+}
+
+/// Which of the two inverse-kinematics solutions on the wall to take.
+///
+/// With `delta = q1 - q2`, both `delta` and `-delta` reach the same point.
+/// `Up` takes `sin(q1 - q2) < 0`: at `y = 0.35 m` that is `q1 = 98.4 deg`,
+/// `q2 = 175.7 deg`, the first link pointing up and the second towards the
+/// wall. `Down` is the mirror solution (`q1 = -33.4 deg`, `q2 = -110.7 deg`).
+/// The two are dynamically distinct because `M12` depends on `q2 - q1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ElbowBranch {
+    /// `sin(q1 - q2) < 0` (the default).
+    #[default]
+    Up,
+    /// `sin(q1 - q2) > 0`.
+    Down,
+}
+
+/// Kinematics of the five-bar against a vertical wall, eqs. (46)-(48):
+///
+/// ```text
+/// x = l1 cos q1 - l2 cos q2,   y = l1 sin q1 - l2 sin q2
+/// r_f = Phi = x - wall_x,      r_p = Psi = y
+/// J = [-l1 sin q1,  l2 sin q2],   P = [l1 cos q1,  -l2 cos q2]
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiveBarKinematics {
+    /// First link length `l1` in m (paper: 0.4).
+    pub link1_m: f64,
+    /// Second link length `l2` in m (paper: 0.61).
+    pub link2_m: f64,
+    /// Wall position `x` in m (paper: 0.55).
+    pub wall_x_m: f64,
+    /// Inverse-kinematics branch.
+    pub elbow: ElbowBranch,
+}
+
+impl FiveBarKinematics {
+    /// The paper's linkage and wall.
+    pub const PAPER: Self = Self {
+        link1_m: 0.4,
+        link2_m: 0.61,
+        wall_x_m: 0.55,
+        elbow: ElbowBranch::Up,
+    };
+
+    /// `sin(q1 - q2)`, proportional to `det [J; P] = l1 l2 sin(q1 - q2)`: the
+    /// configuration is singular where it vanishes.
+    pub fn singularity_measure(q: &Vector2<f64>) -> f64 {
+        (q[0] - q[1]).sin()
+    }
+}
+
+impl Default for FiveBarKinematics {
+    fn default() -> Self {
+        Self::PAPER
+    }
+}
+
+impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
+    /// Eq. (46).
+    fn forward_kinematics(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            self.link1_m * q[0].cos() - self.link2_m * q[1].cos(),
+            self.link1_m * q[0].sin() - self.link2_m * q[1].sin(),
+        )
+    }
+
+    /// First row of eq. (47): `r_f = x - wall_x`.
+    fn constraint(&self, q: &Vector2<f64>) -> Vector1<f64> {
+        Vector1::new(self.forward_kinematics(q)[0] - self.wall_x_m)
+    }
+
+    /// `J(q) = [-l1 sin q1, l2 sin q2]` (Section 5).
+    fn constraint_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
+        Matrix1x2::new(-self.link1_m * q[0].sin(), self.link2_m * q[1].sin())
+    }
+
+    fn constraint_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
+        Matrix1x2::new(
+            -self.link1_m * q[0].cos() * dq[0],
+            self.link2_m * q[1].cos() * dq[1],
+        )
+    }
+
+    /// Eq. (48): `r_p = y`.
+    fn task_position(&self, q: &Vector2<f64>) -> Vector1<f64> {
+        Vector1::new(self.forward_kinematics(q)[1])
+    }
+
+    /// `P(q) = [l1 cos q1, -l2 cos q2]`, eq. (9).
+    fn task_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
+        Matrix1x2::new(self.link1_m * q[0].cos(), -self.link2_m * q[1].cos())
+    }
+
+    fn task_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
+        Matrix1x2::new(
+            -self.link1_m * q[0].sin() * dq[0],
+            self.link2_m * q[1].sin() * dq[1],
+        )
+    }
+
+    /// Closed form. With `delta = q1 - q2` the end effector is
+    /// `p = R(q1) [l1 - l2 cos delta, l2 sin delta]`, so
+    /// `cos delta = (l1^2 + l2^2 - |p|^2) / (2 l1 l2)` and
+    /// `q1 = atan2(p) - atan2(l2 sin delta, l1 - l2 cos delta)`.
+    fn inverse_kinematics_on_constraint(&self, r_p: &Vector1<f64>) -> Option<Vector2<f64>> {
+        let (l1, l2) = (self.link1_m, self.link2_m);
+        let (px, py) = (self.wall_x_m, r_p[0]);
+        let cos_delta = (l1 * l1 + l2 * l2 - px * px - py * py) / (2.0 * l1 * l2);
+        if !cos_delta.is_finite() || cos_delta.abs() > 1.0 - 1e-9 {
+            return None;
+        }
+        let magnitude = cos_delta.acos();
+        let delta = match self.elbow {
+            ElbowBranch::Up => -magnitude,
+            ElbowBranch::Down => magnitude,
+        };
+        let q1 = py.atan2(px) - (l2 * delta.sin()).atan2(l1 - l2 * cos_delta);
+        Some(Vector2::new(q1, q1 - delta))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_branch_at_the_start_point_has_the_documented_angles() {
+        let q = FiveBarKinematics::PAPER
+            .inverse_kinematics_on_constraint(&Vector1::new(0.35))
+            .expect("reachable");
+        assert!((q[0].to_degrees() - 98.4).abs() < 0.1, "{q}");
+        assert!((q[1].to_degrees() - 175.7).abs() < 0.1, "{q}");
+    }
+
+    #[test]
+    fn unreachable_points_have_no_solution() {
+        let k = FiveBarKinematics::PAPER;
+        assert!(k
+            .inverse_kinematics_on_constraint(&Vector1::new(2.0))
+            .is_none());
+        assert!(k
+            .inverse_kinematics_on_constraint(&Vector1::new(f64::NAN))
+            .is_none());
+    }
+}

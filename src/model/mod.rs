@@ -1,0 +1,138 @@
+//! Robots behind traits: rigid-body dynamics and constraint kinematics
+//! (eqs. 1-9 of the paper).
+//!
+//! A constrained robot has `N` joints, `M` independent holonomic constraints
+//! and `P = N - M` free task coordinates. Stable Rust cannot write `N - M` as a
+//! type-level expression, so `P` is a third const parameter and each
+//! implementation asserts `N == M + P` at compile time.
+//!
+//! The dynamics (`M`, `C`, `g`) and the kinematics (`Phi`, `J`, `Psi`, `P`)
+//! are separate traits on purpose: the plant integrates the *true* dynamics,
+//! while the controller evaluates a *nominal* dynamics model with the same
+//! (exactly known) kinematics, and the two must never be confused.
+
+pub mod five_bar;
+
+use nalgebra::{SMatrix, SVector};
+
+/// Rigid-body dynamics of an `N`-joint manipulator, eq. (1):
+/// `M(q) q'' + C(q, q') q' + g(q) = f + u`.
+pub trait RobotDynamics<const N: usize> {
+    /// Inertia matrix `M(q)` in kg m^2 (Property 1: symmetric positive definite).
+    fn inertia(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+
+    /// Coriolis and centrifugal matrix `C(q, q')` in kg m^2/s, defined so that
+    /// `C q'` is the Coriolis torque (Property 2 holds when `C` is built from
+    /// the Christoffel symbols of `M`).
+    fn coriolis(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+
+    /// Gravity torque `g(q)` in N m.
+    fn gravity(&self, q: &SVector<f64, N>) -> SVector<f64, N>;
+
+    /// Time derivative of the inertia matrix, `dM/dt = sum_k dM/dq_k q'_k`.
+    /// Needed by the Property 2 check and by nothing on the control path.
+    fn inertia_dot(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+}
+
+/// Holonomic constraint and task coordinates of a robot in contact,
+/// eqs. (2)-(9): `r = [r_f; r_p] = [Phi(h(q)); Psi(h(q))]`.
+pub trait ConstraintKinematics<const N: usize, const M: usize, const P: usize> {
+    /// End-effector position `p = h(q)` in metres, eq. (3).
+    fn forward_kinematics(&self, q: &SVector<f64, N>) -> SVector<f64, N>;
+
+    /// Constraint value `r_f = Theta(q) = Phi(h(q))` in metres, eq. (4); zero on
+    /// the surface.
+    fn constraint(&self, q: &SVector<f64, N>) -> SVector<f64, M>;
+
+    /// Constraint Jacobian `J(q) = dTheta/dq`, eq. (5).
+    fn constraint_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, M, N>;
+
+    /// Its time derivative `dJ/dt` along `q'`.
+    fn constraint_jacobian_dot(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+    ) -> SMatrix<f64, M, N>;
+
+    /// Free task coordinates `r_p = Psi(h(q))` in metres, eq. (7).
+    fn task_position(&self, q: &SVector<f64, N>) -> SVector<f64, P>;
+
+    /// Task Jacobian `P(q) = dPsi/dq`, eq. (9).
+    fn task_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, P, N>;
+
+    /// Its time derivative `dP/dt` along `q'`.
+    fn task_jacobian_dot(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, P, N>;
+
+    /// A joint configuration with `Theta(q) = 0` and `Psi(h(q)) = r_p`, or
+    /// `None` when the point is out of reach or singular.
+    fn inverse_kinematics_on_constraint(&self, r_p: &SVector<f64, P>) -> Option<SVector<f64, N>>;
+}
+
+/// Inverse of a small square matrix by Gauss-Jordan elimination with partial
+/// pivoting, generic over the size without nalgebra's `DimMin` bounds.
+///
+/// Returns `None` when an entry is not finite or a pivot falls below
+/// `1e-12` times the largest entry (numerically singular). Real-time safe:
+/// stack only, `O(N^3)` flops.
+pub fn invert<const N: usize>(a: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, N>> {
+    let scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    if !scale.is_finite() || scale == 0.0 {
+        return None;
+    }
+    let tolerance = 1e-12 * scale;
+    let mut lhs = *a;
+    let mut inv = SMatrix::<f64, N, N>::identity();
+    for col in 0..N {
+        let mut pivot = col;
+        for row in col + 1..N {
+            if lhs[(row, col)].abs() > lhs[(pivot, col)].abs() {
+                pivot = row;
+            }
+        }
+        let p = lhs[(pivot, col)];
+        if p.abs() < tolerance {
+            return None;
+        }
+        if pivot != col {
+            lhs.swap_rows(pivot, col);
+            inv.swap_rows(pivot, col);
+        }
+        let scale = 1.0 / p;
+        for j in 0..N {
+            lhs[(col, j)] *= scale;
+            inv[(col, j)] *= scale;
+        }
+        for row in 0..N {
+            if row != col {
+                let factor = lhs[(row, col)];
+                if factor != 0.0 {
+                    for j in 0..N {
+                        lhs[(row, j)] -= factor * lhs[(col, j)];
+                        inv[(row, j)] -= factor * inv[(col, j)];
+                    }
+                }
+            }
+        }
+    }
+    inv.iter().all(|x| x.is_finite()).then_some(inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn invert_matches_nalgebra_on_a_pivoting_case() {
+        let a = Matrix3::new(0.0, 2.0, 1.0, 1.0, 0.0, 3.0, 4.0, 1.0, 0.0);
+        let ours = invert(&a).expect("invertible");
+        let theirs = a.try_inverse().expect("invertible");
+        assert!((ours - theirs).norm() < 1e-12);
+    }
+
+    #[test]
+    fn invert_refuses_a_singular_matrix() {
+        let a = Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0);
+        assert!(invert(&a).is_none());
+    }
+}

@@ -1,0 +1,193 @@
+//! The in-process sampled-data loop: at each sample `k` the controller reads
+//! the plant's state and force at `t_k = k T`, computes `u_k`, and the plant
+//! integrates `[t_k, t_k+1]` under `u_k` held constant.
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::control_law::{ControlFault, Measurement};
+use crate::plant::PlantFault;
+use crate::setup;
+
+/// One row of the recorded time series (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Sample {
+    /// Time in s.
+    pub t: f64,
+    /// Position along the wall in m.
+    pub r_p: f64,
+    /// Desired position in m.
+    pub r_pd: f64,
+    /// Measured contact force in N.
+    pub lambda: f64,
+    /// Desired contact force in N.
+    pub lambda_d: f64,
+    /// Position error in m.
+    pub e_p: f64,
+    /// Force error `lambda - lambda_d` in N.
+    pub force_error: f64,
+    /// Filtered error `s` in m/s.
+    pub s: f64,
+    /// NN output, joint 1, in N m.
+    pub v1: f64,
+    /// NN output, joint 2, in N m.
+    pub v2: f64,
+    /// Torque command, joint 1, in N m.
+    pub u1: f64,
+    /// Torque command, joint 2, in N m.
+    pub u2: f64,
+}
+
+/// What a run is summarised by (the `--json` object of `nncomp sim`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Preset the run was built from.
+    pub preset: String,
+    /// Whether the NN was in the loop.
+    pub nn: bool,
+    /// Simulated duration in s.
+    pub duration_s: f64,
+    /// Start of the error window in s.
+    pub window_from_s: f64,
+    /// Control cycles run.
+    pub cycles: u64,
+    /// RMS of `e_p` over the window in m.
+    pub position_error_rms_m: f64,
+    /// Max of `|e_p|` over the window in m.
+    pub position_error_max_m: f64,
+    /// RMS of `lambda - lambda_d` over the window in N.
+    pub force_error_rms_n: f64,
+    /// Max of `|lambda - lambda_d|` over the window in N.
+    pub force_error_max_n: f64,
+    /// RMS of `s` over the window in m/s.
+    pub s_rms: f64,
+    /// Max `|Phi|` over the whole run in m.
+    pub constraint_drift_max_m: f64,
+    /// Norm of all NN weights at the end (0 without NN).
+    pub nn_weight_norm: f64,
+    /// Whether the NN froze (non-finite weights or norm bound).
+    pub nn_frozen: bool,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The controller could not compute a torque.
+    #[error("controller fault: {0}")]
+    Control(#[from] ControlFault),
+    /// The plant could not take a step.
+    #[error("plant fault: {0}")]
+    Plant(#[from] PlantFault),
+}
+
+/// Running sums of the error statistics over a time window; constant size.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WindowStats {
+    count: u64,
+    e_p_sq: f64,
+    e_p_max: f64,
+    force_sq: f64,
+    force_max: f64,
+    s_sq: f64,
+    drift_max: f64,
+}
+
+impl WindowStats {
+    /// Adds a sample; `in_window` says whether it counts for the error sums
+    /// (the constraint drift counts always).
+    pub fn add(&mut self, sample: &Sample, r_f: f64, in_window: bool) {
+        self.drift_max = self.drift_max.max(r_f.abs());
+        if in_window {
+            self.count += 1;
+            self.e_p_sq += sample.e_p * sample.e_p;
+            self.e_p_max = self.e_p_max.max(sample.e_p.abs());
+            self.force_sq += sample.force_error * sample.force_error;
+            self.force_max = self.force_max.max(sample.force_error.abs());
+            self.s_sq += sample.s * sample.s;
+        }
+    }
+
+    fn rms(sum_sq: f64, n: u64) -> f64 {
+        if n == 0 {
+            0.0
+        } else {
+            (sum_sq / n as f64).sqrt()
+        }
+    }
+}
+
+/// The result of [`simulate`].
+#[derive(Debug, Clone)]
+pub struct SimRun {
+    /// The summary numbers.
+    pub summary: Summary,
+    /// Every sample, when recording was asked for (empty otherwise).
+    pub samples: Vec<Sample>,
+}
+
+/// Runs `config` in one process for `config.run.duration_s` and summarises
+/// the errors over `[window_from_s, duration]`. `preset` only labels the
+/// summary. With `record`, every sample is kept (the vector is allocated once,
+/// before the loop).
+pub fn simulate(
+    config: &Config,
+    preset: &str,
+    window_from_s: f64,
+    record: bool,
+) -> Result<SimRun, SimError> {
+    let mut plant = setup::plant(config);
+    let mut law = setup::control_law(config);
+    let period = config.run.sample_period_s;
+    let cycles = (config.run.duration_s / period).round() as u64;
+    let mut samples = Vec::with_capacity(if record { cycles as usize } else { 0 });
+    let mut stats = WindowStats::default();
+    for k in 0..cycles {
+        let state = *plant.state();
+        // Time from the integer sample count, so that no rounding accumulates.
+        let t_s = k as f64 * period;
+        let desired = config.trajectory.at(t_s);
+        let meas = Measurement {
+            t_s,
+            q: state.q,
+            dq: state.dq,
+            lambda: state.lambda,
+        };
+        let out = law.update(&meas, &desired)?;
+        let sample = Sample {
+            t: t_s,
+            r_p: out.r_p[0],
+            r_pd: desired.r_pd[0],
+            lambda: state.lambda[0],
+            lambda_d: desired.lambda_d[0],
+            e_p: out.e_p[0],
+            force_error: out.force_error[0],
+            s: out.s[0],
+            v1: out.v[0],
+            v2: out.v[1],
+            u1: out.u[0],
+            u2: out.u[1],
+        };
+        stats.add(&sample, out.r_f[0], t_s >= window_from_s - 1e-9 * period);
+        if record {
+            samples.push(sample);
+        }
+        plant.step(&out.u)?;
+    }
+    let n = stats.count;
+    let summary = Summary {
+        preset: preset.to_owned(),
+        nn: config.controller.nn.enabled,
+        duration_s: config.run.duration_s,
+        window_from_s,
+        cycles,
+        position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
+        position_error_max_m: stats.e_p_max,
+        force_error_rms_n: WindowStats::rms(stats.force_sq, n),
+        force_error_max_n: stats.force_max,
+        s_rms: WindowStats::rms(stats.s_sq, n),
+        constraint_drift_max_m: stats.drift_max,
+        nn_weight_norm: law.nn_weight_norm(),
+        nn_frozen: law.nn_frozen().is_some(),
+    };
+    Ok(SimRun { summary, samples })
+}
