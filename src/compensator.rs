@@ -216,13 +216,28 @@ impl<const N: usize> Compensator<N> {
         if self.frozen.is_some() {
             return;
         }
-        let g = self.gradient(x, e);
+        // The loops touch only the configured corner; they apply exactly
+        // `-T Gamma` times [`Self::gradient`] (a test checks the two agree).
+        let (f, f_prime) = self.hidden_layer(x);
         let k1 = self.spec.sample_period_s * self.spec.gamma1;
         let k2 = self.spec.sample_period_s * self.spec.gamma2;
-        self.w1 -= g.w1 * k1;
-        self.b1 -= g.b1 * k1;
-        self.w2 -= g.w2 * k2;
-        self.b2 -= g.b2 * k2;
+        for h in 0..self.spec.hidden {
+            let mut back = 0.0;
+            for o in 0..N {
+                back += self.w2[(o, h)] * e[o];
+            }
+            let delta = f_prime[h] * back;
+            for i in 0..self.spec.inputs {
+                self.w1[(h, i)] -= k1 * delta * x[i];
+            }
+            self.b1[h] -= k1 * delta;
+            for o in 0..N {
+                self.w2[(o, h)] -= k2 * e[o] * f[h];
+            }
+        }
+        for o in 0..N {
+            self.b2[o] -= k2 * e[o];
+        }
         let all_finite = self.weights().all(f64::is_finite);
         if !all_finite {
             self.frozen = Some(FreezeReason::NonFinite);

@@ -222,7 +222,8 @@ impl Config {
     /// Preset `name` with the file at `overlay` (if any) on top, validated.
     pub fn layered(name: &str, overlay: Option<&Path>) -> Result<Self, ConfigError> {
         let text = preset_text(name)?;
-        let mut merged = parse_table(text, &format!("preset `{name}`"))?;
+        let mut merged = defaults_table();
+        merge(&mut merged, parse_table(text, &format!("preset `{name}`"))?);
         if let Some(path) = overlay {
             let origin = path.display().to_string();
             let user = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
@@ -245,10 +246,15 @@ impl Config {
     /// Parses one complete TOML text (missing keys take their defaults) and
     /// validates it.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let config: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            origin: "text".into(),
-            message: e.to_string(),
-        })?;
+        let mut merged = defaults_table();
+        merge(&mut merged, parse_table(text, "text")?);
+        let config: Config =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    origin: "text".into(),
+                    message: e.to_string(),
+                })?;
         config.validate()?;
         Ok(config)
     }
@@ -424,6 +430,13 @@ pub fn preset_text(name: &str) -> Result<&'static str, ConfigError> {
         })
 }
 
+/// [`Config::default`] as a TOML table: the bottom layer, so that a key left
+/// out anywhere takes the default of the struct that owns it (the nominal
+/// model's default is Case 1, not the true robot).
+fn defaults_table() -> toml::Table {
+    toml::Table::try_from(Config::default()).expect("the default config serialises")
+}
+
 /// Parses `text` as a table and checks it against the schema on its own, so
 /// that a wrong key or type is reported with its line in its own file.
 fn parse_table(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {
@@ -551,6 +564,28 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("lambda1") && err.contains("thirty"), "{err}");
+    }
+
+    #[test]
+    fn a_partial_nominal_table_keeps_the_other_nominal_defaults() {
+        let c = Config::from_toml("[controller.nominal]\nm11 = 2.0\n").expect("valid");
+        assert_eq!(c.controller.nominal.m11, 2.0);
+        assert_eq!(c.controller.nominal.m22, 0.5);
+        assert_eq!(c.plant.dynamics.m22, 1.439);
+    }
+
+    #[test]
+    fn a_user_file_is_layered_over_the_preset() {
+        let dir = std::env::temp_dir().join(format!("nncomp-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("overlay.toml");
+        std::fs::write(&path, "[plant.dynamics]\ncoriolis = 0.476\n").unwrap();
+        let c = Config::layered("tuned-case2", Some(&path)).expect("valid");
+        assert_eq!(c.plant.dynamics.coriolis, 0.476);
+        assert_eq!(c.plant.dynamics.m11, 1.747);
+        assert_eq!(c.controller.nominal.m12, 0.0, "Case 2 nominal kept");
+        assert_eq!(c.controller.k_f, 100.0, "tuned gain kept");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -72,6 +72,9 @@ pub struct ConstrainedPlant<D, K, const N: usize, const M: usize, const P: usize
     kinematics: K,
     sample_period_s: f64,
     substeps: u32,
+    /// Samples taken; time is `samples * sample_period_s`, so no rounding
+    /// accumulates.
+    samples: u64,
     state: PlantState<N, M>,
 }
 
@@ -97,6 +100,7 @@ where
             kinematics,
             sample_period_s,
             substeps: substeps.max(1),
+            samples: 0,
             state: PlantState {
                 t_s: 0.0,
                 q: q0,
@@ -174,8 +178,9 @@ where
         {
             return Err(PlantFault::Diverged { t_s: t0 });
         }
+        self.samples += 1;
         self.state = PlantState {
-            t_s: t0 + self.sample_period_s,
+            t_s: self.samples as f64 * self.sample_period_s,
             q,
             dq,
             lambda,

@@ -24,7 +24,7 @@ pub struct Desired<const P: usize, const M: usize> {
 /// `lambda_d = force`. The paper's values are the [`Default`]: offset 0.35 m,
 /// amplitude 0.25 m, 0.25 Hz (`0.5 pi` rad/s), 10 N.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct SineTrajectory {
     /// Offset of the position along the wall in m.
     pub offset_m: f64,

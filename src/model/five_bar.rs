@@ -25,7 +25,7 @@ pub const PRINTED_CORIOLIS_COEFFICIENT: f64 = 0.476;
 ///
 /// Property 2 (`dM/dt - 2C` skew-symmetric) holds exactly when `c == m12`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct FiveBarDynamics {
     /// `M11` in kg m^2.
     pub m11: f64,
@@ -118,7 +118,7 @@ pub enum ElbowBranch {
 /// J = [-l1 sin q1,  l2 sin q2],   P = [l1 cos q1,  -l2 cos q2]
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct FiveBarKinematics {
     /// First link length `l1` in m (paper: 0.4).
     pub link1_m: f64,
