@@ -154,6 +154,25 @@ def k_d_versus_nn():
     print()
 
 
+def open_choices():
+    print("### Choices the paper leaves open (tuned preset, NN on)\n")
+    header(["variant", "case 1 e_p rms [mm]", "case 1 force rms [N]", "case 2 e_p rms [mm]",
+            "case 2 force rms [N]"])
+    for label, overlay in (
+        ("as shipped: sigmoid, delay line, elbow up", ""),
+        ("tanh activation", "[controller.nn]\nactivation = \"tanh\"\n"),
+        ("input [r_p, r_pr', r_pr'']", "[controller.nn]\ninput = \"reference-state\"\n"),
+        ("elbow down", "[robot]\nelbow = \"down\"\n"),
+        ("12 hidden units", "[controller.nn]\nhidden = 12\n"),
+    ):
+        cells = [label]
+        for case in (1, 2):
+            s = sim(f"tuned-case{case}", overlay)
+            cells += [mm(s), newton(s)]
+        row(cells)
+    print()
+
+
 def printed_coriolis():
     print("### The plant with the printed Coriolis coefficient 0.476\n")
     header(["preset", "NN", "e_p rms [mm] (0.467)", "e_p rms [mm] (0.476)"])
@@ -174,4 +193,5 @@ if __name__ == "__main__":
     ablation()
     gamma_sweep()
     k_d_versus_nn()
+    open_choices()
     printed_coriolis()

@@ -276,13 +276,14 @@ impl<const N: usize> Compensator<N> {
         &mut self.b2
     }
 
+    /// Every weight and bias of the configured corner (the rest is zero).
     fn weights(&self) -> impl Iterator<Item = f64> + '_ {
-        self.w1
-            .iter()
-            .chain(self.b1.iter())
-            .chain(self.w2.iter())
-            .chain(self.b2.iter())
-            .copied()
+        let (inputs, hidden) = (self.spec.inputs, self.spec.hidden);
+        let w1 = (0..hidden).flat_map(move |h| (0..inputs).map(move |i| self.w1[(h, i)]));
+        let w2 = (0..N).flat_map(move |o| (0..hidden).map(move |h| self.w2[(o, h)]));
+        w1.chain(self.b1.iter().take(hidden).copied())
+            .chain(w2)
+            .chain(self.b2.iter().copied())
     }
 
     /// `(f(theta), f'(theta))` with `theta = W1 x + b1`; zero beyond `hidden`.

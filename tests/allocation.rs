@@ -1,0 +1,138 @@
+//! The per-cycle paths allocate nothing: `ControlLaw::update` and
+//! `ConstrainedPlant::step`, counted by a global allocator.
+//!
+//! The counter counts only on the thread that armed it (a thread-local
+//! flag), so the test harness's other threads cannot disturb it; the file
+//! still keeps a single `#[test]` so that nothing else runs beside it.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::hint::black_box;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use nncomp::config::Config;
+use nncomp::control_law::Measurement;
+use nncomp::setup;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // `const` initialiser and no destructor: reading it never allocates.
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if ARMED.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the
+// wrapper only increments a counter.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: the caller upholds `GlobalAlloc::alloc`'s contract.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: as above.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: as above.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as above.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+const WARM_UP: u64 = 10;
+const CYCLES: u64 = 5000;
+
+/// Builds the plant and law of `preset` (NN on or off), warms up, then
+/// counts the allocations of `CYCLES` cycles of `law.update` + `plant.step`.
+fn allocations_per_run(preset: &str, nn: bool) -> usize {
+    let mut config = Config::preset(preset).expect("preset loads");
+    config.controller.nn.enabled = nn;
+    let mut plant = setup::plant(&config);
+    let mut law = setup::control_law(&config);
+    assert_eq!(law.compensator().is_some(), nn);
+    let period = config.run.sample_period_s;
+    let weights_before = law.nn_weight_norm();
+
+    let mut cycle = |k: u64| {
+        let s = *plant.state();
+        let t_s = k as f64 * period;
+        let meas = Measurement {
+            t_s,
+            q: s.q,
+            dq: s.dq,
+            lambda: s.lambda,
+        };
+        let out = law
+            .update(&meas, &config.trajectory.at(t_s))
+            .expect("control law");
+        plant.step(&out.u).expect("plant step");
+        black_box(out);
+    };
+    for k in 0..WARM_UP {
+        cycle(k);
+    }
+    let n = allocations_in(|| {
+        for k in WARM_UP..WARM_UP + CYCLES {
+            cycle(k);
+        }
+    });
+
+    // The cycles did real work: the robot moved, the NN learned.
+    assert!(plant.state().t_s > 4.9, "t = {}", plant.state().t_s);
+    if nn {
+        assert!(law.nn_frozen().is_none(), "{preset}: NN froze");
+        assert_ne!(law.nn_weight_norm(), weights_before, "{preset}: NN learned");
+    }
+    n
+}
+
+#[test]
+fn control_cycle_does_not_allocate() {
+    // The counter works: an allocation on this thread while armed counts.
+    let probe = allocations_in(|| {
+        black_box(vec![1u8; 64]);
+    });
+    assert!(
+        probe >= 1,
+        "the counting allocator counted {probe} allocations"
+    );
+
+    for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
+        for nn in [true, false] {
+            let n = allocations_per_run(preset, nn);
+            assert_eq!(
+                n, 0,
+                "{preset} (nn = {nn}): {n} allocations in {CYCLES} cycles"
+            );
+        }
+    }
+}
