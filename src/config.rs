@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{NnInput, MAX_TAPS};
 use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
+use crate::plant_loop::{Clocking, OverLimit, SafeTorque};
 use crate::trajectory::SineTrajectory;
 
 /// The presets shipped with the project: `(name, TOML text)`.
@@ -116,6 +117,19 @@ pub struct PlantConfig {
     /// True dynamics, eq. (43). Default the paper's robot with Coriolis
     /// coefficient 0.467; 0.476 is the printed eq. (44).
     pub dynamics: FiveBarDynamics,
+    /// Who owns the clock in the plant daemon: `follow` (default) or `free-run`.
+    pub clock: Clocking,
+    /// Largest `|tau_i|` a command may ask for, N m. Default 50. Range > 0.
+    pub torque_limit_nm: f64,
+    /// A command over the limit is `reject`ed (default) or `clip`ped.
+    pub over_limit: OverLimit,
+    /// What the plant applies without a valid command: `damping` (default) or `zero`.
+    pub safe_torque: SafeTorque,
+    /// `D` of the damping safe torque `-D q'`, N m s/rad. Default 2. Range >= 0.
+    pub safe_damping_nm_s: f64,
+    /// Sample periods without a command before the watchdog applies the
+    /// safe torque; 0 turns it off. Default 3. Range [0, 100000].
+    pub watchdog_periods: u32,
 }
 
 impl Default for PlantConfig {
@@ -124,6 +138,12 @@ impl Default for PlantConfig {
             substeps: 10,
             initial_position_m: 0.35,
             dynamics: FiveBarDynamics::PAPER,
+            clock: Clocking::Follow,
+            torque_limit_nm: 50.0,
+            over_limit: OverLimit::Reject,
+            safe_torque: SafeTorque::Damping,
+            safe_damping_nm_s: 2.0,
+            watchdog_periods: 3,
         }
     }
 }
@@ -145,6 +165,14 @@ pub struct ControllerConfig {
     pub nominal: FiveBarDynamics,
     /// The NN compensator.
     pub nn: NnConfig,
+    /// Real-time mode: stale cycles in a row after which the plant is lost.
+    /// Default 50. Range [1, 100000].
+    pub lost_after_cycles: u32,
+    /// Lockstep mode: how long to wait for the plant's answer before it is
+    /// lost, s. Default 2. Range (0, 600].
+    pub lockstep_timeout_s: f64,
+    /// Wall time between two statistics log events, s. Default 1. Range (0, 3600].
+    pub log_interval_s: f64,
 }
 
 impl Default for ControllerConfig {
@@ -156,6 +184,9 @@ impl Default for ControllerConfig {
             k_f: 0.0,
             nominal: FiveBarDynamics::NOMINAL_CASE1,
             nn: NnConfig::default(),
+            lost_after_cycles: 50,
+            lockstep_timeout_s: 2.0,
+            log_interval_s: 1.0,
         }
     }
 }

@@ -36,10 +36,17 @@
 pub mod compensator;
 pub mod config;
 pub mod control_law;
+pub mod controller_loop;
+pub mod daemon;
+pub mod launcher;
 pub mod model;
 pub mod plant;
+pub mod plant_loop;
 pub mod report;
+pub mod rt;
 pub mod setup;
 pub mod sim;
 pub mod task_space;
 pub mod trajectory;
+pub mod transport;
+pub mod wire;

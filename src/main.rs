@@ -1,5 +1,6 @@
 //! `nncomp`: the command-line tool. `nncomp sim` runs the paper's experiment
-//! in one process.
+//! in one process, `nncomp run` through the two daemons, `nncomp record`
+//! and `nncomp plot` watch and draw a running instance.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,8 +8,11 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 use nncomp::config::{Config, PRESETS};
-use nncomp::report;
+use nncomp::launcher::{self, RunRequest};
+use nncomp::rt::signals;
 use nncomp::sim::{self, SimRun};
+use nncomp::transport::MonitorPorts;
+use nncomp::{report, sim::Sample};
 
 #[derive(Parser)]
 #[command(
@@ -25,8 +29,78 @@ struct Cli {
 enum Command {
     /// Run plant and controller in one process (sampled-data loop, no transport).
     Sim(SimArgs),
+    /// Run the experiment as two processes (nncomp-plant, nncomp-controller) over iceoryx2.
+    Run(RunArgs),
+    /// Attach to a running instance's telemetry and write it as CSV until stopped.
+    Record(RecordArgs),
+    /// Draw the figures from CSV files written by `sim --csv`, `run --csv` or `record`.
+    Plot(PlotArgs),
     /// List the presets shipped with the tool.
     Presets,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Preset to start from (see `nncomp presets`).
+    #[arg(long, default_value = "tuned-case1")]
+    preset: String,
+    /// TOML file layered over the preset.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Run without the NN compensator.
+    #[arg(long)]
+    no_nn: bool,
+    /// No timer: each cycle waits for the plant's answer (as fast as possible).
+    #[arg(long, conflicts_with = "realtime")]
+    lockstep: bool,
+    /// 1 ms absolute deadlines (the default).
+    #[arg(long)]
+    realtime: bool,
+    /// Simulated duration in s (overrides `run.duration_s`).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Start of the window the errors are summarised over, in s.
+    #[arg(long, default_value_t = 0.0)]
+    from: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write the time series to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Write the figures (SVG) into this directory; makes a second run with
+    /// the NN toggled, in the same mode, for the comparison.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct RecordArgs {
+    /// Instance to attach to.
+    #[arg(long)]
+    instance: String,
+    /// CSV file to write.
+    #[arg(long)]
+    csv: PathBuf,
+    /// Stop after this many seconds without telemetry (once some arrived).
+    #[arg(long, default_value_t = 2.0)]
+    idle_timeout: f64,
+}
+
+#[derive(Args)]
+struct PlotArgs {
+    /// CSV of the run with the NN.
+    #[arg(long)]
+    csv: PathBuf,
+    /// CSV of the run without the NN, drawn alongside.
+    #[arg(long)]
+    baseline: Option<PathBuf>,
+    /// Directory for the SVG files.
+    #[arg(long)]
+    out: PathBuf,
+    /// Title prefix of the figures.
+    #[arg(long, default_value = "nncomp")]
+    title: String,
 }
 
 #[derive(Args)]
@@ -61,6 +135,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Sim(args) => run_sim(&args),
+        Command::Run(args) => run_two_process(&args),
+        Command::Record(args) => record(&args),
+        Command::Plot(args) => plot(&args),
         Command::Presets => {
             for (name, _) in PRESETS {
                 let description = Config::preset(name)
@@ -138,6 +215,143 @@ fn plot_both(
     let paths =
         report::plot_figures(dir, &args.preset, with_nn, without_nn).map_err(|e| e.to_string())?;
     for p in paths {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn run_two_process(args: &RunArgs) -> Result<(), String> {
+    // Fail on a bad config here, before any process starts.
+    let mut config =
+        Config::layered(&args.preset, args.config.as_deref()).map_err(|e| e.to_string())?;
+    if let Some(d) = args.duration {
+        config.run.duration_s = d;
+    }
+    config
+        .validate()
+        .map_err(|e| format!("{e} (from --duration?)"))?;
+    if !(args.from >= 0.0 && args.from < config.run.duration_s) {
+        return Err(format!(
+            "`--from` = {} must be in [0, duration = {})",
+            args.from, config.run.duration_s
+        ));
+    }
+    let stop = signals::install()?;
+    let scratch = args.plot.as_ref().map(|dir| {
+        let _ = std::fs::create_dir_all(dir);
+        (dir.join("run.csv"), dir.join("run-toggled.csv"))
+    });
+    let request = RunRequest {
+        preset: args.preset.clone(),
+        config: args.config.clone(),
+        no_nn: args.no_nn,
+        lockstep: args.lockstep,
+        duration: args.duration,
+        from: args.from,
+        csv: args
+            .csv
+            .clone()
+            .or_else(|| scratch.as_ref().map(|s| s.0.clone())),
+        instance: None,
+    };
+    let outcome = launcher::run(&request, &stop)?;
+    if args.json {
+        println!("{}", outcome.summary);
+    } else {
+        print!("{}", report::run_table(&outcome.summary));
+    }
+    if !outcome.failures.is_empty() {
+        return Err(outcome.failures.join("; "));
+    }
+    if let (Some(dir), Some((first, second))) = (&args.plot, &scratch) {
+        let toggled = RunRequest {
+            no_nn: !args.no_nn,
+            csv: Some(second.clone()),
+            ..request
+        };
+        let other = launcher::run(&toggled, &stop)?;
+        if !other.failures.is_empty() {
+            return Err(format!("comparison run: {}", other.failures.join("; ")));
+        }
+        let first_csv = request.csv.as_ref().unwrap_or(first);
+        let (with_nn, without_nn) = if args.no_nn {
+            (second, first_csv)
+        } else {
+            (first_csv, second)
+        };
+        draw(dir, &args.preset, with_nn, Some(without_nn))?;
+    }
+    Ok(())
+}
+
+fn record(args: &RecordArgs) -> Result<(), String> {
+    use std::io::Write;
+    use std::sync::atomic::Ordering;
+    let stop = signals::install()?;
+    let monitor = MonitorPorts::open(&args.instance).map_err(|e| e.to_string())?;
+    let file =
+        std::fs::File::create(&args.csv).map_err(|e| format!("{}: {e}", args.csv.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    writeln!(w, "{}", report::CSV_HEADER).map_err(|e| e.to_string())?;
+    let (mut rows, mut last_seen) = (0u64, std::time::Instant::now());
+    eprintln!(
+        "recording {} into {} (Ctrl-C to stop)",
+        args.instance,
+        args.csv.display()
+    );
+    while !stop.load(Ordering::Relaxed) {
+        let mut got = false;
+        while let Some(t) = monitor.receive().map_err(|e| e.to_string())? {
+            use nncomp::wire::Checked;
+            if t.check().is_err() {
+                continue;
+            }
+            got = true;
+            let s = Sample {
+                t: t.time_s,
+                r_p: t.r_p_m,
+                r_pd: t.r_pd_m,
+                lambda: t.lambda_n,
+                lambda_d: t.lambda_d_n,
+                e_p: t.e_p_m,
+                force_error: t.force_error_n,
+                s: t.s_m_s,
+                v1: t.v_nm[0],
+                v2: t.v_nm[1],
+                u1: t.u_nm[0],
+                u2: t.u_nm[1],
+            };
+            report::write_csv_row(&mut w, &s).map_err(|e| e.to_string())?;
+            rows += 1;
+        }
+        if got {
+            last_seen = std::time::Instant::now();
+        } else if rows > 0 && last_seen.elapsed().as_secs_f64() > args.idle_timeout {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    w.flush().map_err(|e| e.to_string())?;
+    eprintln!("wrote {rows} rows to {}", args.csv.display());
+    Ok(())
+}
+
+fn plot(args: &PlotArgs) -> Result<(), String> {
+    draw(&args.out, &args.title, &args.csv, args.baseline.as_deref())
+}
+
+fn draw(
+    dir: &std::path::Path,
+    title: &str,
+    with_nn: &std::path::Path,
+    without_nn: Option<&std::path::Path>,
+) -> Result<(), String> {
+    let a = report::read_csv(with_nn).map_err(|e| e.to_string())?;
+    let b = match without_nn {
+        Some(p) => report::read_csv(p).map_err(|e| e.to_string())?,
+        None => Vec::new(),
+    };
+    for p in report::plot_figures(dir, title, &a, &b).map_err(|e| e.to_string())? {
         eprintln!("wrote {}", p.display());
     }
     Ok(())

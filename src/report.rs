@@ -50,29 +50,93 @@ pub fn summary_table(s: &Summary) -> String {
     out
 }
 
+/// The human-readable table of a two-process run (`nncomp run`), from its
+/// merged JSON summary.
+pub fn run_table(v: &serde_json::Value) -> String {
+    let mut out = String::new();
+    if let Ok(summary) = serde_json::from_value::<Summary>(v.clone()) {
+        out.push_str(&summary_table(&summary));
+    }
+    for key in [
+        "mode",
+        "instance",
+        "plant_pid",
+        "controller_pid",
+        "wall_time_s",
+    ] {
+        if let Some(x) = v.get(key) {
+            let _ = writeln!(
+                out,
+                "{:<22} {}",
+                key.replace('_', " "),
+                x.to_string().trim_matches('"')
+            );
+        }
+    }
+    if let Some(t) = v.get("timing") {
+        if let Ok(t) = serde_json::from_value::<crate::rt::stats::CycleTiming>(t.clone()) {
+            out.push_str(&timing_table(&t));
+        }
+        for key in ["deadline_misses", "skipped_periods", "stale_states"] {
+            if let Some(x) = t.get(key) {
+                let _ = writeln!(out, "{:<22} {x}", key.replace('_', " "));
+            }
+        }
+    }
+    if let Some(p) = v.get("plant").filter(|p| p.is_object()) {
+        let n = |k: &str| p.get(k).and_then(serde_json::Value::as_u64).unwrap_or(0);
+        let _ = writeln!(
+            out,
+            "plant                  {} samples; {} commands applied; rejected {} non-finite, {} over limit, {} stale, {} wrong layout; {} watchdog trips; {} safe-torque samples",
+            n("samples"),
+            n("commands_applied"),
+            n("commands_rejected_nonfinite"),
+            n("commands_rejected_limit"),
+            n("commands_rejected_stale"),
+            n("commands_rejected_version"),
+            n("watchdog_trips"),
+            n("safe_torque_cycles")
+        );
+    }
+    out
+}
+
+/// The timing percentiles as a small table (us).
+pub fn timing_table(t: &crate::rt::stats::CycleTiming) -> String {
+    let mut out = String::from("timing [us]            p50      p99      p99.9    max\n");
+    for (name, p) in [
+        ("wake lateness", &t.wake_lateness_us),
+        ("execution", &t.execution_us),
+        ("state age", &t.state_age_us),
+        ("round trip", &t.round_trip_us),
+        ("period", &t.period_us),
+    ] {
+        let _ = writeln!(
+            out,
+            "{name:<22} {:<8.1} {:<8.1} {:<8.1} {:.1}",
+            p.p50, p.p99, p.p999, p.max
+        );
+    }
+    out
+}
+
 /// Writes the samples as CSV with [`CSV_HEADER`].
 pub fn write_csv(path: &Path, samples: &[Sample]) -> io::Result<()> {
     let mut w = io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(w, "{CSV_HEADER}")?;
     for s in samples {
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.t,
-            s.r_p,
-            s.r_pd,
-            s.lambda,
-            s.lambda_d,
-            s.e_p,
-            s.force_error,
-            s.s,
-            s.v1,
-            s.v2,
-            s.u1,
-            s.u2
-        )?;
+        write_csv_row(&mut w, s)?;
     }
     w.flush()
+}
+
+/// Writes one sample as a CSV row (the columns of [`CSV_HEADER`]).
+pub fn write_csv_row(w: &mut impl Write, s: &Sample) -> io::Result<()> {
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.t, s.r_p, s.r_pd, s.lambda, s.lambda_d, s.e_p, s.force_error, s.s, s.v1, s.v2, s.u1, s.u2
+    )
 }
 
 /// Reads a CSV written by [`write_csv`] (or by `nncomp record`).

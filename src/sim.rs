@@ -5,9 +5,10 @@
 use serde::Serialize;
 
 use crate::config::Config;
-use crate::control_law::{ControlFault, Measurement};
+use crate::control_law::{ControlFault, ControlOutput, Measurement};
 use crate::plant::PlantFault;
-use crate::setup;
+use crate::setup::{self, FiveBarLaw};
+use crate::trajectory::Desired;
 
 /// One row of the recorded time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -39,7 +40,7 @@ pub struct Sample {
 }
 
 /// What a run is summarised by (the `--json` object of `nncomp sim`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Preset the run was built from.
     pub preset: String,
@@ -125,6 +126,93 @@ pub struct SimRun {
     pub samples: Vec<Sample>,
 }
 
+/// Accumulates the tracking statistics (and optionally the samples) of a
+/// run, one control cycle at a time. The in-process simulator and the
+/// controller daemon both use it, so their summaries are computed by the
+/// same code.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    stats: WindowStats,
+    window_from_s: f64,
+    period_s: f64,
+    samples: Vec<Sample>,
+    record: bool,
+}
+
+impl Tracker {
+    /// A tracker for up to `cycles` cycles; with `record`, room for every
+    /// sample is allocated here, so that [`Tracker::add`] never allocates.
+    pub fn new(window_from_s: f64, period_s: f64, cycles: u64, record: bool) -> Self {
+        Self {
+            stats: WindowStats::default(),
+            window_from_s,
+            period_s,
+            samples: Vec::with_capacity(if record { cycles as usize } else { 0 }),
+            record,
+        }
+    }
+
+    /// Adds one cycle: the time of the state, the desired values, the
+    /// measured force and what the law computed. Real-time safe while fewer
+    /// than `cycles` samples have been added.
+    pub fn add(
+        &mut self,
+        t_s: f64,
+        desired: &Desired<1, 1>,
+        lambda: f64,
+        out: &ControlOutput<2, 1, 1>,
+    ) -> Sample {
+        let sample = Sample {
+            t: t_s,
+            r_p: out.r_p[0],
+            r_pd: desired.r_pd[0],
+            lambda,
+            lambda_d: desired.lambda_d[0],
+            e_p: out.e_p[0],
+            force_error: out.force_error[0],
+            s: out.s[0],
+            v1: out.v[0],
+            v2: out.v[1],
+            u1: out.u[0],
+            u2: out.u[1],
+        };
+        let in_window = t_s >= self.window_from_s - 1e-9 * self.period_s;
+        self.stats.add(&sample, out.r_f[0], in_window);
+        if self.record && self.samples.len() < self.samples.capacity() {
+            self.samples.push(sample);
+        }
+        sample
+    }
+
+    /// The summary of what was added, and the samples.
+    pub fn finish(self, config: &Config, preset: &str, cycles: u64, law: &FiveBarLaw) -> SimRun {
+        let (stats, n) = (self.stats, self.stats.count);
+        SimRun {
+            summary: Summary {
+                preset: preset.to_owned(),
+                nn: config.controller.nn.enabled,
+                duration_s: config.run.duration_s,
+                window_from_s: self.window_from_s,
+                cycles,
+                position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
+                position_error_max_m: stats.e_p_max,
+                force_error_rms_n: WindowStats::rms(stats.force_sq, n),
+                force_error_max_n: stats.force_max,
+                s_rms: WindowStats::rms(stats.s_sq, n),
+                constraint_drift_max_m: stats.drift_max,
+                nn_weight_norm: law.nn_weight_norm(),
+                nn_frozen: law.nn_frozen().is_some(),
+            },
+            samples: self.samples,
+        }
+    }
+}
+
+/// Number of control cycles of `config`'s run.
+pub fn cycle_count(config: &Config) -> u64 {
+    (config.run.duration_s / config.run.sample_period_s).round() as u64
+}
+
 /// Runs `config` in one process for `config.run.duration_s` and summarises
 /// the errors over `[window_from_s, duration]`. `preset` only labels the
 /// summary. With `record`, every sample is kept (the vector is allocated once,
@@ -138,56 +226,20 @@ pub fn simulate(
     let mut plant = setup::plant(config);
     let mut law = setup::control_law(config);
     let period = config.run.sample_period_s;
-    let cycles = (config.run.duration_s / period).round() as u64;
-    let mut samples = Vec::with_capacity(if record { cycles as usize } else { 0 });
-    let mut stats = WindowStats::default();
-    for k in 0..cycles {
+    let cycles = cycle_count(config);
+    let mut tracker = Tracker::new(window_from_s, period, cycles, record);
+    for _ in 0..cycles {
         let state = *plant.state();
-        // Time from the integer sample count, so that no rounding accumulates.
-        let t_s = k as f64 * period;
-        let desired = config.trajectory.at(t_s);
+        let desired = config.trajectory.at(state.t_s);
         let meas = Measurement {
-            t_s,
+            t_s: state.t_s,
             q: state.q,
             dq: state.dq,
             lambda: state.lambda,
         };
         let out = law.update(&meas, &desired)?;
-        let sample = Sample {
-            t: t_s,
-            r_p: out.r_p[0],
-            r_pd: desired.r_pd[0],
-            lambda: state.lambda[0],
-            lambda_d: desired.lambda_d[0],
-            e_p: out.e_p[0],
-            force_error: out.force_error[0],
-            s: out.s[0],
-            v1: out.v[0],
-            v2: out.v[1],
-            u1: out.u[0],
-            u2: out.u[1],
-        };
-        stats.add(&sample, out.r_f[0], t_s >= window_from_s - 1e-9 * period);
-        if record {
-            samples.push(sample);
-        }
+        tracker.add(state.t_s, &desired, state.lambda[0], &out);
         plant.step(&out.u)?;
     }
-    let n = stats.count;
-    let summary = Summary {
-        preset: preset.to_owned(),
-        nn: config.controller.nn.enabled,
-        duration_s: config.run.duration_s,
-        window_from_s,
-        cycles,
-        position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
-        position_error_max_m: stats.e_p_max,
-        force_error_rms_n: WindowStats::rms(stats.force_sq, n),
-        force_error_max_n: stats.force_max,
-        s_rms: WindowStats::rms(stats.s_sq, n),
-        constraint_drift_max_m: stats.drift_max,
-        nn_weight_norm: law.nn_weight_norm(),
-        nn_frozen: law.nn_frozen().is_some(),
-    };
-    Ok(SimRun { summary, samples })
+    Ok(tracker.finish(config, preset, cycles, &law))
 }

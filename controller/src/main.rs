@@ -1,7 +1,8 @@
-//! `nncomp-controller`: the controller process. Its transport and loop arrive with the
-//! two-process issue; until then it only says so.
+//! `nncomp-controller`: the controller process. See
+//! `nncomp::daemon::controller_main`.
 
-fn main() {
-    eprintln!("nncomp-controller: the two-process controller is not built yet; use `nncomp sim`");
-    std::process::exit(2);
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    nncomp::daemon::controller_main(nncomp::daemon::ControllerArgs::parse())
 }

@@ -1,7 +1,7 @@
-//! `nncomp-plant`: the plant process. Its transport and loop arrive with the
-//! two-process issue; until then it only says so.
+//! `nncomp-plant`: the plant process. See `nncomp::daemon::plant_main`.
 
-fn main() {
-    eprintln!("nncomp-plant: the two-process plant is not built yet; use `nncomp sim`");
-    std::process::exit(2);
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    nncomp::daemon::plant_main(nncomp::daemon::PlantArgs::parse())
 }

@@ -1,0 +1,515 @@
+//! The controller daemon's loop: reads the plant's joint state, runs the
+//! control law with its NN, publishes the torque command and the telemetry.
+//!
+//! Modes:
+//!
+//! - **lockstep**: no timer. Each cycle waits for the state that answers the
+//!   previous command (its `last_command_sequence`), so the pair runs as fast
+//!   as the two processes can go and computes exactly what `nncomp sim`
+//!   computes. Waiting polls for [`SPIN_NS`], then blocks on the plant's
+//!   event; it never spins under SCHED_FIFO for longer than that.
+//! - **realtime**: releases on absolute deadlines of `CLOCK_MONOTONIC`, one
+//!   per sample period, and uses the newest state that has arrived. A cycle
+//!   without a new state is counted stale and publishes nothing (the plant
+//!   keeps its last command, and its watchdog takes over if this goes on);
+//!   after `lost_after` stale cycles in a row the plant is reported lost.
+//!
+//! Per cycle nothing is allocated, nothing is locked and nothing is logged;
+//! statistics go into preallocated histograms and are logged once per
+//! `controller.log_interval_s` of wall time.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::control_law::{ControlFault, Measurement};
+use crate::rt::clock::{monotonic_ns, Clock, MonotonicClock};
+use crate::rt::stats::{CycleHistograms, CycleTiming};
+use crate::setup::FiveBarLaw;
+use crate::sim::{SimRun, Tracker};
+use crate::transport::{ControllerPorts, TransportError};
+use crate::wire::{
+    command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
+};
+
+/// How long a waiting controller polls before it blocks on the state event.
+pub const SPIN_NS: u64 = 50_000;
+
+/// How the controller is clocked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Wait for each answer; no timer.
+    Lockstep,
+    /// Absolute deadlines at the sample period.
+    #[default]
+    Realtime,
+}
+
+/// The controller daemon's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerSettings {
+    /// Lockstep or real time.
+    pub mode: Mode,
+    /// Sample period in ns.
+    pub period_ns: u64,
+    /// Control cycles to run.
+    pub cycles: u64,
+    /// Start of the error window, s.
+    pub window_from_s: f64,
+    /// Deadline budget (lateness + execution) in ns.
+    pub budget_ns: u64,
+    /// Stale cycles in a row (real time) after which the plant is lost.
+    pub lost_after: u32,
+    /// How long a lockstep cycle waits for the plant before it is lost, ns.
+    pub lockstep_timeout_ns: u64,
+    /// Wall time between two statistics log events, ns.
+    pub log_interval_ns: u64,
+    /// Keep every sample for a CSV.
+    pub record: bool,
+}
+
+impl ControllerSettings {
+    /// The settings of `config` for `mode`.
+    pub fn from_config(config: &Config, mode: Mode, window_from_s: f64, record: bool) -> Self {
+        let period_ns = (config.run.sample_period_s * 1e9).round() as u64;
+        let c = &config.controller;
+        Self {
+            mode,
+            period_ns,
+            cycles: crate::sim::cycle_count(config),
+            window_from_s,
+            budget_ns: period_ns,
+            lost_after: c.lost_after_cycles,
+            lockstep_timeout_ns: (c.lockstep_timeout_s * 1e9) as u64,
+            log_interval_ns: (c.log_interval_s * 1e9) as u64,
+            record,
+        }
+    }
+}
+
+/// What the controller counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct ControllerCounters {
+    /// Control cycles computed (commands published).
+    pub cycles: u64,
+    /// Joint states received.
+    pub states_received: u64,
+    /// Cycles without a new state (real time).
+    pub states_stale: u64,
+    /// States refused: wrong magic or layout version.
+    pub states_rejected_version: u64,
+    /// Cycles whose lateness plus execution exceeded the budget.
+    pub deadline_misses: u64,
+    /// Whole periods skipped after an overrun.
+    pub skipped_periods: u64,
+    /// Times the plant was declared lost.
+    pub plant_lost_events: u64,
+}
+
+/// Why the controller stopped on its own.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    /// The transport failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The law could not compute a torque; the safe command was sent.
+    #[error("control fault: {0}")]
+    Control(#[from] ControlFault),
+    /// No answer from the plant.
+    #[error("plant lost: {0}")]
+    PlantLost(String),
+    /// The plant reported a fault.
+    #[error("the plant reports a fault (state {sequence})")]
+    PlantFault {
+        /// Sequence of the faulted state.
+        sequence: u64,
+    },
+}
+
+/// The controller's results: tracking summary, samples, timing, counters.
+#[derive(Debug, Clone)]
+pub struct ControllerReport {
+    /// Tracking summary and samples (as `nncomp sim` gives them).
+    pub run: SimRun,
+    /// Timing percentiles over the whole run.
+    pub timing: CycleTiming,
+    /// Counters.
+    pub counters: ControllerCounters,
+}
+
+/// Recent commands' stamps, to measure the round trip when a state reports
+/// one of them applied.
+#[derive(Debug, Clone, Copy, Default)]
+struct SentStamps {
+    ring: [(u64, u64); 16],
+}
+
+impl SentStamps {
+    fn remember(&mut self, sequence: u64, stamp_ns: u64) {
+        self.ring[(sequence % 16) as usize] = (sequence, stamp_ns);
+    }
+
+    fn stamp_of(&self, sequence: u64) -> Option<u64> {
+        let (s, t) = self.ring[(sequence % 16) as usize];
+        (s == sequence && sequence != 0).then_some(t)
+    }
+}
+
+/// The controller daemon.
+pub struct ControllerLoop<'a> {
+    config: &'a Config,
+    law: FiveBarLaw,
+    ports: ControllerPorts,
+    settings: ControllerSettings,
+    tracker: Tracker,
+    counters: ControllerCounters,
+    whole: CycleHistograms,
+    window: CycleHistograms,
+    sent: SentStamps,
+    last_state_sequence: Option<u64>,
+    command_sequence: u64,
+    round_trip_seen: u64,
+    last_log_ns: u64,
+}
+
+impl<'a> ControllerLoop<'a> {
+    /// A controller loop; allocates everything it will ever need.
+    pub fn new(
+        config: &'a Config,
+        law: FiveBarLaw,
+        ports: ControllerPorts,
+        settings: ControllerSettings,
+    ) -> Self {
+        Self {
+            config,
+            law,
+            ports,
+            tracker: Tracker::new(
+                settings.window_from_s,
+                config.run.sample_period_s,
+                settings.cycles,
+                settings.record,
+            ),
+            settings,
+            counters: ControllerCounters::default(),
+            whole: CycleHistograms::default(),
+            window: CycleHistograms::default(),
+            sent: SentStamps::default(),
+            last_state_sequence: None,
+            command_sequence: 0,
+            round_trip_seen: 0,
+            last_log_ns: monotonic_ns(),
+        }
+    }
+
+    /// Runs the configured number of cycles, or until `stop`. On the way
+    /// out (also after an error) it publishes one disabled command, so that
+    /// the plant applies its safe torque.
+    pub fn run(
+        mut self,
+        stop: &AtomicBool,
+        preset: &str,
+    ) -> (ControllerReport, Result<(), ControllerError>) {
+        let result = match self.settings.mode {
+            Mode::Lockstep => self.run_lockstep(stop),
+            Mode::Realtime => self.run_realtime(stop, &MonotonicClock),
+        };
+        self.command_safe();
+        self.log_window(true);
+        let report = ControllerReport {
+            timing: self.whole.summary(),
+            counters: self.counters,
+            run: self
+                .tracker
+                .finish(self.config, preset, self.counters.cycles, &self.law),
+        };
+        (report, result)
+    }
+
+    fn run_lockstep(&mut self, stop: &AtomicBool) -> Result<(), ControllerError> {
+        while self.counters.cycles < self.settings.cycles && !stop.load(Ordering::Relaxed) {
+            let release = monotonic_ns();
+            let Some(state) = self.wait_for_answer(release, stop)? else {
+                return Ok(());
+            };
+            let start = monotonic_ns();
+            self.cycle(&state, start, None)?;
+        }
+        Ok(())
+    }
+
+    /// The newest state that answers the last command (any state before the
+    /// first command), waiting for it; `None` when stopped.
+    fn wait_for_answer(
+        &mut self,
+        since_ns: u64,
+        stop: &AtomicBool,
+    ) -> Result<Option<JointState>, ControllerError> {
+        loop {
+            if let Some(state) = self.newest_state()? {
+                if self.command_sequence == 0
+                    || state.last_command_sequence >= self.command_sequence
+                {
+                    return Ok(Some(state));
+                }
+            }
+            if stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            let waited = monotonic_ns().saturating_sub(since_ns);
+            if waited > self.settings.lockstep_timeout_ns {
+                self.counters.plant_lost_events += 1;
+                return Err(ControllerError::PlantLost(format!(
+                    "no answer to command {} within {:.1} s",
+                    self.command_sequence,
+                    waited as f64 / 1e9
+                )));
+            }
+            if waited < SPIN_NS {
+                std::hint::spin_loop();
+            } else {
+                self.ports.wait_for_state(Duration::from_millis(1))?;
+            }
+        }
+    }
+
+    /// Drains the subscriber; the newest valid state newer than the last one
+    /// used, if any. Faulted states end the run.
+    fn newest_state(&mut self) -> Result<Option<JointState>, ControllerError> {
+        let mut newest: Option<JointState> = None;
+        while let Some(state) = self.ports.receive()? {
+            self.counters.states_received += 1;
+            if state.check().is_err() {
+                self.counters.states_rejected_version += 1;
+                continue;
+            }
+            if state.flags & crate::wire::state_flags::FAULT != 0 {
+                return Err(ControllerError::PlantFault {
+                    sequence: state.sequence,
+                });
+            }
+            let fresh = self
+                .last_state_sequence
+                .is_none_or(|last| state.sequence > last);
+            if fresh && newest.is_none_or(|n| state.sequence > n.sequence) {
+                newest = Some(state);
+            }
+        }
+        Ok(newest)
+    }
+
+    fn run_realtime<C: Clock>(
+        &mut self,
+        stop: &AtomicBool,
+        clock: &C,
+    ) -> Result<(), ControllerError> {
+        let period = self.settings.period_ns;
+        // Wait (without a deadline) for the plant's first state, then start
+        // the clock from there.
+        let since = clock.now_ns();
+        let Some(first) = self.wait_for_answer(since, stop)? else {
+            return Ok(());
+        };
+        let mut deadline = clock.now_ns();
+        let mut pending = Some(first);
+        let mut previous_release: Option<u64> = None;
+        let mut stale_in_row = 0u32;
+        while self.counters.cycles < self.settings.cycles && !stop.load(Ordering::Relaxed) {
+            clock.sleep_until_ns(deadline);
+            let release = clock.now_ns();
+            let lateness = release.saturating_sub(deadline);
+            if let Some(prev) = previous_release {
+                self.record(|h| h.period.record_ns(release - prev));
+            }
+            previous_release = Some(release);
+            let state = match pending.take() {
+                Some(s) => Some(s),
+                None => self.newest_state()?,
+            };
+            match state {
+                Some(state) => {
+                    stale_in_row = 0;
+                    self.cycle(&state, release, Some(lateness))?;
+                }
+                None => {
+                    self.counters.states_stale += 1;
+                    stale_in_row += 1;
+                    if stale_in_row >= self.settings.lost_after {
+                        self.counters.plant_lost_events += 1;
+                        return Err(ControllerError::PlantLost(format!(
+                            "no new joint state for {stale_in_row} cycles"
+                        )));
+                    }
+                }
+            }
+            let execution = clock.now_ns().saturating_sub(release);
+            if lateness + execution > self.settings.budget_ns {
+                self.counters.deadline_misses += 1;
+            }
+            deadline += period;
+            let now = clock.now_ns();
+            if now > deadline {
+                // Missed whole periods are skipped, not caught up in a burst.
+                let missed = (now - deadline) / period + 1;
+                self.counters.skipped_periods += missed;
+                deadline += missed * period;
+            }
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, f: impl Fn(&mut CycleHistograms)) {
+        f(&mut self.whole);
+        f(&mut self.window);
+    }
+
+    /// One control cycle from `state`: law, command, telemetry, statistics.
+    /// `lateness_ns` is `None` in lockstep, where there is no deadline.
+    fn cycle(
+        &mut self,
+        state: &JointState,
+        release_ns: u64,
+        lateness: Option<u64>,
+    ) -> Result<(), ControllerError> {
+        let lateness_ns = lateness.unwrap_or(0);
+        let read_ns = monotonic_ns();
+        self.last_state_sequence = Some(state.sequence);
+        let age = read_ns.saturating_sub(state.stamp_ns);
+        let round_trip = (state.last_command_sequence > self.round_trip_seen)
+            .then(|| self.sent.stamp_of(state.last_command_sequence))
+            .flatten()
+            .map(|stamp| read_ns.saturating_sub(stamp));
+        if round_trip.is_some() {
+            self.round_trip_seen = state.last_command_sequence;
+        }
+        let meas = Measurement {
+            t_s: state.time_s,
+            q: Vector2::new(state.q_rad[0], state.q_rad[1]),
+            dq: Vector2::new(state.dq_rad_s[0], state.dq_rad_s[1]),
+            lambda: nalgebra::Vector1::new(state.contact_force_n),
+        };
+        let desired = self.config.trajectory.at(state.time_s);
+        let out = self.law.update(&meas, &desired)?;
+        self.command_sequence += 1;
+        let stamp_ns = monotonic_ns();
+        let nn_active = self.law.compensator().is_some() && self.law.nn_frozen().is_none();
+        let command = TorqueCommand {
+            magic: TorqueCommand::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags: command_flags::ENABLE
+                | if nn_active {
+                    command_flags::NN_ACTIVE
+                } else {
+                    0
+                },
+            sequence: self.command_sequence,
+            state_sequence: state.sequence,
+            stamp_ns,
+            torque_nm: [out.u[0], out.u[1]],
+        };
+        self.ports.publish(&command)?;
+        self.sent.remember(command.sequence, stamp_ns);
+        let execution = monotonic_ns().saturating_sub(release_ns);
+        let sample = self
+            .tracker
+            .add(state.time_s, &desired, state.contact_force_n, &out);
+        let missed = lateness_ns + execution > self.settings.budget_ns;
+        let mut flags = 0;
+        if self.law.compensator().is_some() {
+            flags |= telemetry_flags::NN_ACTIVE;
+        }
+        if self.law.nn_frozen().is_some() {
+            flags |= telemetry_flags::NN_FROZEN;
+        }
+        if missed {
+            flags |= telemetry_flags::DEADLINE_MISSED;
+        }
+        let telemetry = Telemetry {
+            magic: Telemetry::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags,
+            command_sequence: command.sequence,
+            state_sequence: state.sequence,
+            stamp_ns: monotonic_ns(),
+            time_s: state.time_s,
+            r_p_m: sample.r_p,
+            r_pd_m: sample.r_pd,
+            lambda_n: sample.lambda,
+            lambda_d_n: sample.lambda_d,
+            e_p_m: sample.e_p,
+            force_error_n: sample.force_error,
+            s_m_s: sample.s,
+            v_nm: [sample.v1, sample.v2],
+            u_nm: [sample.u1, sample.u2],
+            nn_weight_norm: self.law.nn_weight_norm(),
+            wake_lateness_ns: lateness_ns.min(u64::from(u32::MAX)) as u32,
+            execution_ns: execution.min(u64::from(u32::MAX)) as u32,
+        };
+        self.ports.publish_telemetry(&telemetry)?;
+        self.counters.cycles += 1;
+        self.record(|h| {
+            if lateness.is_some() {
+                h.wake_lateness.record_ns(lateness_ns);
+            }
+            h.execution.record_ns(execution);
+            h.state_age.record_ns(age);
+        });
+        if let Some(rt) = round_trip {
+            self.record(|h| h.round_trip.record_ns(rt));
+        }
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_log_ns) >= self.settings.log_interval_ns {
+            self.last_log_ns = now;
+            self.log_window(false);
+        }
+        Ok(())
+    }
+
+    /// One structured event with the window's statistics (or, at the end,
+    /// the whole run's). The only logging the loop does.
+    fn log_window(&mut self, whole_run: bool) {
+        let h = if whole_run { &self.whole } else { &self.window };
+        let t = h.summary();
+        let c = &self.counters;
+        tracing::info!(
+            scope = if whole_run { "run" } else { "window" },
+            cycles = c.cycles,
+            wake_lateness_p50_us = t.wake_lateness_us.p50,
+            wake_lateness_p99_us = t.wake_lateness_us.p99,
+            wake_lateness_max_us = t.wake_lateness_us.max,
+            execution_p50_us = t.execution_us.p50,
+            execution_p99_us = t.execution_us.p99,
+            execution_max_us = t.execution_us.max,
+            state_age_p50_us = t.state_age_us.p50,
+            round_trip_p50_us = t.round_trip_us.p50,
+            round_trip_p99_us = t.round_trip_us.p99,
+            period_max_us = t.period_us.max,
+            deadline_misses = c.deadline_misses,
+            skipped_periods = c.skipped_periods,
+            states_stale = c.states_stale,
+            "controller timing"
+        );
+        self.window.reset();
+    }
+
+    /// Publishes one command without ENABLE: the plant applies its safe torque.
+    fn command_safe(&mut self) {
+        self.command_sequence += 1;
+        let command = TorqueCommand {
+            magic: TorqueCommand::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags: 0,
+            sequence: self.command_sequence,
+            state_sequence: self.last_state_sequence.unwrap_or(0),
+            stamp_ns: monotonic_ns(),
+            torque_nm: [0.0; 2],
+        };
+        if let Err(e) = self.ports.publish(&command) {
+            tracing::error!(error = %e, "could not publish the final safe command");
+        }
+    }
+}

@@ -1,0 +1,300 @@
+//! `nncomp run`: starts `nncomp-plant` and `nncomp-controller` as two OS
+//! processes under a fresh instance name, watches both, and merges their
+//! summaries. If either dies, the other is stopped and the report says which
+//! one and why.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::{Map, Value};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// Preset name.
+    pub preset: String,
+    /// Config file layered over the preset.
+    pub config: Option<PathBuf>,
+    /// Without the NN.
+    pub no_nn: bool,
+    /// Lockstep instead of real time.
+    pub lockstep: bool,
+    /// Duration override, s.
+    pub duration: Option<f64>,
+    /// Error window start, s.
+    pub from: f64,
+    /// CSV written by the controller.
+    pub csv: Option<PathBuf>,
+    /// Instance name; a fresh one when `None`.
+    pub instance: Option<String>,
+}
+
+/// The directory holding the daemons: the one of the running executable.
+pub fn daemon_dir() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate nncomp itself: {e}"))?;
+    exe.parent()
+        .map(Path::to_path_buf)
+        .ok_or_else(|| "nncomp has no parent directory".to_owned())
+}
+
+/// The path of daemon `name` next to `nncomp`, checked to exist and to be
+/// at least as new as `nncomp` (a stale daemon would speak an old contract).
+pub fn daemon_path(name: &str) -> Result<PathBuf, String> {
+    let dir = daemon_dir()?;
+    let path = dir.join(name);
+    let build = "build all three binaries with `cargo build --release` (one package, one command)";
+    let meta =
+        std::fs::metadata(&path).map_err(|_| format!("{} not found; {build}", path.display()))?;
+    let own = std::env::current_exe()
+        .and_then(std::fs::metadata)
+        .and_then(|m| m.modified());
+    if let (Ok(own), Ok(theirs)) = (own, meta.modified()) {
+        if theirs + Duration::from_secs(2) < own {
+            return Err(format!("{} is older than nncomp; {build}", path.display()));
+        }
+    }
+    Ok(path)
+}
+
+/// A fresh instance name: `run-<pid>-<ns>`.
+pub fn fresh_instance() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    format!("run-{}-{nanos}", std::process::id())
+}
+
+struct Daemon {
+    child: Child,
+    stdout: Option<std::thread::JoinHandle<String>>,
+}
+
+impl Daemon {
+    fn spawn(program: &Path, args: &[String]) -> Result<Self, String> {
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| format!("cannot start {}: {e}", program.display()))?;
+        let mut out = child.stdout.take().expect("stdout is piped");
+        let stdout = std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = out.read_to_string(&mut text);
+            text
+        });
+        Ok(Self {
+            child,
+            stdout: Some(stdout),
+        })
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    fn signal(&self, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid; it has not been reaped yet
+        // when this is called (callers check `try_wait` first or wait after).
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, signal);
+        }
+    }
+
+    /// Waits up to `timeout`, then kills.
+    fn finish(&mut self, timeout: Duration) -> ExitStatus {
+        let until = Instant::now() + timeout;
+        loop {
+            match self.child.try_wait() {
+                Ok(Some(status)) => return status,
+                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(5)),
+                _ => {
+                    let _ = self.child.kill();
+                    return self.child.wait().expect("child can be waited for");
+                }
+            }
+        }
+    }
+
+    fn summary(&mut self) -> Option<Value> {
+        let text = self.stdout.take()?.join().ok()?;
+        text.lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok())
+    }
+}
+
+/// The outcome of a run: the merged JSON summary, and whether both daemons
+/// exited cleanly.
+pub struct RunOutcome {
+    /// Controller summary plus `mode`, `instance`, `plant_pid`,
+    /// `controller_pid`, `wall_time_s`, and the plant's summary under `plant`.
+    pub summary: Value,
+    /// Problems, one line each (empty after a clean run).
+    pub failures: Vec<String>,
+}
+
+fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with status {code}"),
+        (None, Some(sig)) => format!("was killed by signal {sig}"),
+        _ => "ended".to_owned(),
+    }
+}
+
+/// Runs plant and controller to the end of the configured duration.
+/// `stop` (set by SIGINT/SIGTERM) is forwarded: the daemons get SIGTERM and
+/// stop cleanly.
+pub fn run(req: &RunRequest, stop: &std::sync::atomic::AtomicBool) -> Result<RunOutcome, String> {
+    let plant_bin = daemon_path("nncomp-plant")?;
+    let controller_bin = daemon_path("nncomp-controller")?;
+    let instance = req.instance.clone().unwrap_or_else(fresh_instance);
+    let mut common = vec![
+        "--instance".to_owned(),
+        instance.clone(),
+        "--preset".to_owned(),
+        req.preset.clone(),
+        "--json".to_owned(),
+    ];
+    if let Some(c) = &req.config {
+        common.push("--config".to_owned());
+        common.push(c.display().to_string());
+    }
+    let mut plant_args = common.clone();
+    if req.lockstep {
+        // Without a deadline on the controller, a wall-clock watchdog would
+        // only measure how busy the machine is.
+        plant_args.push("--no-watchdog".to_owned());
+    }
+    let mut controller_args = common;
+    controller_args.push(
+        if req.lockstep {
+            "--lockstep"
+        } else {
+            "--realtime"
+        }
+        .to_owned(),
+    );
+    if req.no_nn {
+        controller_args.push("--no-nn".to_owned());
+    }
+    if let Some(d) = req.duration {
+        controller_args.push("--duration".to_owned());
+        controller_args.push(d.to_string());
+    }
+    controller_args.push("--from".to_owned());
+    controller_args.push(req.from.to_string());
+    if let Some(csv) = &req.csv {
+        controller_args.push("--csv".to_owned());
+        controller_args.push(csv.display().to_string());
+    }
+
+    let started = Instant::now();
+    let mut plant = Daemon::spawn(&plant_bin, &plant_args)?;
+    let mut controller = match Daemon::spawn(&controller_bin, &controller_args) {
+        Ok(c) => c,
+        Err(e) => {
+            plant.signal(libc::SIGTERM);
+            plant.finish(Duration::from_secs(2));
+            return Err(e);
+        }
+    };
+    let (plant_pid, controller_pid) = (plant.pid(), controller.pid());
+    let mut failures = Vec::new();
+    let mut forwarded = false;
+    // Watch both: the controller ends the run; the plant must not end first.
+    let controller_status = loop {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) && !forwarded {
+            forwarded = true;
+            controller.signal(libc::SIGTERM);
+        }
+        if let Ok(Some(status)) = controller.child.try_wait() {
+            break status;
+        }
+        if let Ok(Some(status)) = plant.child.try_wait() {
+            failures.push(format!(
+                "plant (pid {plant_pid}) {} before the controller finished",
+                describe(status)
+            ));
+            controller.signal(libc::SIGTERM);
+            let status = controller.finish(Duration::from_secs(5));
+            plant.stdout.take();
+            let summary = merge(
+                controller.summary(),
+                None,
+                &instance,
+                plant_pid,
+                controller_pid,
+                started,
+                req.lockstep,
+            );
+            failures.push(format!(
+                "controller (pid {controller_pid}) was stopped and {}",
+                describe(status)
+            ));
+            return Ok(RunOutcome { summary, failures });
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    if !controller_status.success() {
+        failures.push(format!(
+            "controller (pid {controller_pid}) {}",
+            describe(controller_status)
+        ));
+    }
+    plant.signal(libc::SIGTERM);
+    let plant_status = plant.finish(Duration::from_secs(5));
+    if !plant_status.success() {
+        failures.push(format!(
+            "plant (pid {plant_pid}) {}",
+            describe(plant_status)
+        ));
+    }
+    let plant_summary = plant.summary();
+    let summary = merge(
+        controller.summary(),
+        plant_summary,
+        &instance,
+        plant_pid,
+        controller_pid,
+        started,
+        req.lockstep,
+    );
+    if let Some(Value::String(e)) = summary.get("error") {
+        failures.push(format!("controller: {e}"));
+    }
+    Ok(RunOutcome { summary, failures })
+}
+
+fn merge(
+    controller: Option<Value>,
+    plant: Option<Value>,
+    instance: &str,
+    plant_pid: u32,
+    controller_pid: u32,
+    started: Instant,
+    lockstep: bool,
+) -> Value {
+    let mut out = match controller {
+        Some(Value::Object(map)) => map,
+        _ => Map::new(),
+    };
+    out.insert(
+        "mode".into(),
+        Value::from(if lockstep { "lockstep" } else { "realtime" }),
+    );
+    out.insert("instance".into(), Value::from(instance));
+    out.insert("plant_pid".into(), Value::from(plant_pid));
+    out.insert("controller_pid".into(), Value::from(controller_pid));
+    out.insert(
+        "wall_time_s".into(),
+        Value::from(started.elapsed().as_secs_f64()),
+    );
+    out.insert("plant".into(), plant.unwrap_or(Value::Null));
+    Value::Object(out)
+}

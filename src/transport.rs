@@ -1,0 +1,400 @@
+//! iceoryx2 ports for the three roles: the plant (or a hardware bridge), the
+//! controller and a monitor. Only payloads cross this layer; the physics stays
+//! outside.
+//!
+//! Each role owns one iceoryx2 node, built with iceoryx2's own signal
+//! handling disabled (the daemons own SIGINT/SIGTERM through `ctrlc`).
+//! Creating a node also removes the resources of nodes whose processes died
+//! (iceoryx2's default), which is how a restarted daemon replaces one killed
+//! with `kill -9`.
+//!
+//! Besides the three publish-subscribe services of [`crate::wire`], two event
+//! services wake a waiting peer: `.../command_ready` (controller to plant) and
+//! `.../state_ready` (plant to controller). Both are optional for a bridge:
+//! a peer that polls never needs them.
+
+use std::time::Duration;
+
+use iceoryx2::node::{NodeState, NodeView};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{ReceiveError, SendError};
+use iceoryx2::prelude::*;
+
+use crate::wire::{self, JointState, ServiceNames, Telemetry, TorqueCommand};
+
+/// Buffer of the joint-state subscriber: a controller that fell behind reads
+/// the newest of at most this many states (older ones are overwritten).
+pub const STATE_BUFFER: usize = 4;
+/// Buffer of the command subscriber. It holds every command of a burst so
+/// that the plant can validate and count each one.
+pub const COMMAND_BUFFER: usize = 16;
+/// Buffer of a telemetry subscriber: 1 s at 1 kHz.
+pub const TELEMETRY_BUFFER: usize = 1000;
+/// Publishers allowed on the command service: the controller, a restarted
+/// controller whose predecessor is not yet cleaned up, and tools.
+pub const MAX_COMMAND_PUBLISHERS: usize = 4;
+/// Publishers allowed on the joint-state service.
+pub const MAX_STATE_PUBLISHERS: usize = 2;
+/// Subscribers allowed on each service (monitors included).
+pub const MAX_SUBSCRIBERS: usize = 16;
+
+/// Why a port could not be set up or used.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// Creating the node, a service or a port failed (at start-up).
+    #[error("iceoryx2 setup of {what} failed: {detail}")]
+    Setup {
+        /// Which node, service or port.
+        what: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Sending a sample failed.
+    #[error("iceoryx2 send failed: {0:?}")]
+    Send(SendError),
+    /// Receiving a sample failed.
+    #[error("iceoryx2 receive failed: {0:?}")]
+    Receive(ReceiveError),
+    /// Notifying or waiting on an event failed.
+    #[error("iceoryx2 event failed")]
+    Event,
+}
+
+fn setup<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
+    let what = what.into();
+    move |e| TransportError::Setup {
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// A node of the given role (`plant`, `controller`, `monitor`) of instance
+/// `instance`, with iceoryx2's signal handling off.
+fn node(role: &str, instance: &str) -> Result<Node<ipc::Service>, TransportError> {
+    let name = format!("nncomp-{role}-{instance}");
+    let node_name = NodeName::new(&name).map_err(setup(format!("node name {name}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(setup(format!("node {name}")))
+}
+
+fn service_name(name: &str) -> Result<ServiceName, TransportError> {
+    ServiceName::new(name).map_err(setup(format!("service name {name}")))
+}
+
+type StateService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, JointState, ()>;
+type CommandService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+    ipc::Service,
+    TorqueCommand,
+    (),
+>;
+type TelemetryService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Telemetry, ()>;
+
+fn state_service(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<StateService, TransportError> {
+    node.service_builder(&service_name(&names.joint_state)?)
+        .publish_subscribe::<JointState>()
+        .max_publishers(MAX_STATE_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(STATE_BUFFER)
+        .history_size(1)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(setup(names.joint_state.clone()))
+}
+
+fn command_service(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<CommandService, TransportError> {
+    node.service_builder(&service_name(&names.torque_command)?)
+        .publish_subscribe::<TorqueCommand>()
+        .max_publishers(MAX_COMMAND_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(COMMAND_BUFFER)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(setup(names.torque_command.clone()))
+}
+
+fn telemetry_service(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<TelemetryService, TransportError> {
+    node.service_builder(&service_name(&names.telemetry)?)
+        .publish_subscribe::<Telemetry>()
+        .max_publishers(MAX_STATE_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(TELEMETRY_BUFFER)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(setup(names.telemetry.clone()))
+}
+
+type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventService, TransportError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .open_or_create()
+        .map_err(setup(name.to_owned()))
+}
+
+fn notifier(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Notifier<ipc::Service>, TransportError> {
+    event_service(node, name)?
+        .notifier_builder()
+        .create()
+        .map_err(setup(format!("notifier on {name}")))
+}
+
+fn listener(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<Listener<ipc::Service>, TransportError> {
+    event_service(node, name)?
+        .listener_builder()
+        .create()
+        .map_err(setup(format!("listener on {name}")))
+}
+
+fn command_ready_name(instance: &str) -> String {
+    format!("{}/{instance}/command_ready", wire::SERVICE_PREFIX)
+}
+
+fn state_ready_name(instance: &str) -> String {
+    format!("{}/{instance}/state_ready", wire::SERVICE_PREFIX)
+}
+
+/// Drains `listener` without blocking, or waits up to `timeout` for one
+/// notification. Returns whether anything arrived.
+fn wait_event(
+    listener: &Listener<ipc::Service>,
+    timeout: Duration,
+) -> Result<bool, TransportError> {
+    let n = if timeout.is_zero() {
+        listener.try_wait(|_| {})
+    } else {
+        listener.timed_wait(|_| {}, timeout)
+    };
+    n.map(|n| n > 0).map_err(|_| TransportError::Event)
+}
+
+/// The plant's side: publishes joint states, receives commands.
+pub struct PlantPorts {
+    state: Publisher<ipc::Service, JointState, ()>,
+    commands: Subscriber<ipc::Service, TorqueCommand, ()>,
+    state_ready: Notifier<ipc::Service>,
+    command_ready: Listener<ipc::Service>,
+    // Declared last, so dropped after the ports.
+    node: Node<ipc::Service>,
+}
+
+impl PlantPorts {
+    /// Opens (or creates) the services of `instance` for the plant role.
+    pub fn open(instance: &str) -> Result<Self, TransportError> {
+        let names = wire::service_names(instance).map_err(|detail| TransportError::Setup {
+            what: "instance name".into(),
+            detail,
+        })?;
+        let node = node("plant", instance)?;
+        let state = state_service(&node, &names)?
+            .publisher_builder()
+            .create()
+            .map_err(setup(format!("publisher on {}", names.joint_state)))?;
+        let commands = command_service(&node, &names)?
+            .subscriber_builder()
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.torque_command)))?;
+        // Telemetry is the controller's; opening it here only makes sure the
+        // service exists with this contract's settings.
+        telemetry_service(&node, &names)?;
+        let state_ready = notifier(&node, &state_ready_name(instance))?;
+        let command_ready = listener(&node, &command_ready_name(instance))?;
+        Ok(Self {
+            state,
+            commands,
+            state_ready,
+            command_ready,
+            node,
+        })
+    }
+
+    /// Publishes a joint state and wakes a waiting controller.
+    pub fn publish(&self, state: &JointState) -> Result<(), TransportError> {
+        self.state.send_copy(*state).map_err(TransportError::Send)?;
+        self.state_ready
+            .notify()
+            .map_err(|_| TransportError::Event)?;
+        Ok(())
+    }
+
+    /// The next received command, oldest first, if any.
+    pub fn receive(&self) -> Result<Option<TorqueCommand>, TransportError> {
+        Ok(self
+            .commands
+            .receive()
+            .map_err(TransportError::Receive)?
+            .map(|sample| *sample))
+    }
+
+    /// Waits up to `timeout` for a controller's wake-up (zero: only drains).
+    pub fn wait_for_command(&self, timeout: Duration) -> Result<bool, TransportError> {
+        wait_event(&self.command_ready, timeout)
+    }
+
+    /// The iceoryx2 node of this role.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+}
+
+/// The controller's side: receives joint states, publishes commands and
+/// telemetry.
+pub struct ControllerPorts {
+    states: Subscriber<ipc::Service, JointState, ()>,
+    command: Publisher<ipc::Service, TorqueCommand, ()>,
+    telemetry: Publisher<ipc::Service, Telemetry, ()>,
+    command_ready: Notifier<ipc::Service>,
+    state_ready: Listener<ipc::Service>,
+    node: Node<ipc::Service>,
+}
+
+impl ControllerPorts {
+    /// Opens (or creates) the services of `instance` for the controller role.
+    pub fn open(instance: &str) -> Result<Self, TransportError> {
+        let names = wire::service_names(instance).map_err(|detail| TransportError::Setup {
+            what: "instance name".into(),
+            detail,
+        })?;
+        let node = node("controller", instance)?;
+        let states = state_service(&node, &names)?
+            .subscriber_builder()
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.joint_state)))?;
+        let command = command_service(&node, &names)?
+            .publisher_builder()
+            .create()
+            .map_err(setup(format!("publisher on {}", names.torque_command)))?;
+        let telemetry = telemetry_service(&node, &names)?
+            .publisher_builder()
+            .create()
+            .map_err(setup(format!("publisher on {}", names.telemetry)))?;
+        let state_ready = listener(&node, &state_ready_name(instance))?;
+        let command_ready = notifier(&node, &command_ready_name(instance))?;
+        Ok(Self {
+            states,
+            command,
+            telemetry,
+            command_ready,
+            state_ready,
+            node,
+        })
+    }
+
+    /// The next received joint state, oldest first, if any.
+    pub fn receive(&self) -> Result<Option<JointState>, TransportError> {
+        Ok(self
+            .states
+            .receive()
+            .map_err(TransportError::Receive)?
+            .map(|sample| *sample))
+    }
+
+    /// Publishes a command and wakes a waiting plant.
+    pub fn publish(&self, command: &TorqueCommand) -> Result<(), TransportError> {
+        self.command
+            .send_copy(*command)
+            .map_err(TransportError::Send)?;
+        self.command_ready
+            .notify()
+            .map_err(|_| TransportError::Event)?;
+        Ok(())
+    }
+
+    /// Publishes one telemetry sample. Subscribers that fall behind lose the
+    /// oldest samples (safe overflow): a monitor can never block the loop.
+    pub fn publish_telemetry(&self, telemetry: &Telemetry) -> Result<(), TransportError> {
+        self.telemetry
+            .send_copy(*telemetry)
+            .map(|_| ())
+            .map_err(TransportError::Send)
+    }
+
+    /// Waits up to `timeout` for a plant's wake-up (zero: only drains).
+    pub fn wait_for_state(&self, timeout: Duration) -> Result<bool, TransportError> {
+        wait_event(&self.state_ready, timeout)
+    }
+
+    /// The iceoryx2 node of this role.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+}
+
+/// A monitor: receives telemetry, never publishes.
+pub struct MonitorPorts {
+    telemetry: Subscriber<ipc::Service, Telemetry, ()>,
+    _node: Node<ipc::Service>,
+}
+
+impl MonitorPorts {
+    /// Attaches to the telemetry of `instance`.
+    pub fn open(instance: &str) -> Result<Self, TransportError> {
+        let names = wire::service_names(instance).map_err(|detail| TransportError::Setup {
+            what: "instance name".into(),
+            detail,
+        })?;
+        let node = node("monitor", instance)?;
+        let telemetry = telemetry_service(&node, &names)?
+            .subscriber_builder()
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.telemetry)))?;
+        Ok(Self {
+            telemetry,
+            _node: node,
+        })
+    }
+
+    /// The next telemetry sample, oldest first, if any.
+    pub fn receive(&self) -> Result<Option<Telemetry>, TransportError> {
+        Ok(self
+            .telemetry
+            .receive()
+            .map_err(TransportError::Receive)?
+            .map(|sample| *sample))
+    }
+}
+
+/// Whether a live node of `role` serves `instance` (by iceoryx2's node
+/// list and file-lock liveness). Not real-time safe: it reads the file
+/// system. Dead nodes found on the way are cleaned up.
+pub fn peer_alive(own: &Node<ipc::Service>, role: &str, instance: &str) -> bool {
+    let wanted = format!("nncomp-{role}-{instance}");
+    let mut alive = false;
+    let _ = Node::<ipc::Service>::list(own.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if let Some(details) = view.details() {
+                if details.name().as_str() == wanted {
+                    alive = true;
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    own.try_cleanup_dead_nodes();
+    alive
+}
