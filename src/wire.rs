@@ -174,7 +174,7 @@ impl Checked for TorqueCommand {
 }
 
 /// Per-cycle telemetry, controller to any number of monitors: service
-/// `nncomp/<instance>/telemetry`, type name `nncomp::Telemetry`, 152 bytes,
+/// `nncomp/<instance>/telemetry`, type name `nncomp::Telemetry`, 144 bytes,
 /// alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -294,7 +294,7 @@ mod tests {
 
     #[test]
     fn telemetry_layout_is_the_documented_one() {
-        assert_eq!(size_of::<Telemetry>(), 152);
+        assert_eq!(size_of::<Telemetry>(), 144);
         assert_eq!(align_of::<Telemetry>(), 8);
         assert_eq!(offset_of!(Telemetry, command_sequence), 8);
         assert_eq!(offset_of!(Telemetry, state_sequence), 16);
