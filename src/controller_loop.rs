@@ -159,9 +159,20 @@ impl SentStamps {
     }
 }
 
-/// The controller daemon.
-pub struct ControllerLoop<'a> {
+/// Where a real-time run is between calls of [`ControllerLoop::run_cycles`].
+#[derive(Debug, Clone, Copy, Default)]
+struct Schedule {
+    /// Next release deadline, ns; `None` before the first state arrived.
+    deadline_ns: Option<u64>,
+    previous_release_ns: Option<u64>,
+    stale_in_row: u32,
+}
+
+/// The controller daemon, generic over its clock so that the deadline
+/// accounting can be driven by a fake clock in tests.
+pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     config: &'a Config,
+    clock: C,
     law: FiveBarLaw,
     ports: ControllerPorts,
     settings: ControllerSettings,
@@ -170,22 +181,40 @@ pub struct ControllerLoop<'a> {
     whole: CycleHistograms,
     window: CycleHistograms,
     sent: SentStamps,
+    schedule: Schedule,
+    pending: Option<JointState>,
     last_state_sequence: Option<u64>,
     command_sequence: u64,
     round_trip_seen: u64,
     last_log_ns: u64,
 }
 
-impl<'a> ControllerLoop<'a> {
-    /// A controller loop; allocates everything it will ever need.
+impl<'a> ControllerLoop<'a, MonotonicClock> {
+    /// A controller loop on `CLOCK_MONOTONIC`; allocates everything it will
+    /// ever need.
     pub fn new(
         config: &'a Config,
         law: FiveBarLaw,
         ports: ControllerPorts,
         settings: ControllerSettings,
     ) -> Self {
+        Self::with_clock(config, law, ports, settings, MonotonicClock)
+    }
+}
+
+impl<'a, C: Clock> ControllerLoop<'a, C> {
+    /// A controller loop on `clock`.
+    pub fn with_clock(
+        config: &'a Config,
+        law: FiveBarLaw,
+        ports: ControllerPorts,
+        settings: ControllerSettings,
+        clock: C,
+    ) -> Self {
+        let now = clock.now_ns();
         Self {
             config,
+            clock,
             law,
             ports,
             tracker: Tracker::new(
@@ -199,11 +228,18 @@ impl<'a> ControllerLoop<'a> {
             whole: CycleHistograms::default(),
             window: CycleHistograms::default(),
             sent: SentStamps::default(),
+            schedule: Schedule::default(),
+            pending: None,
             last_state_sequence: None,
             command_sequence: 0,
             round_trip_seen: 0,
-            last_log_ns: monotonic_ns(),
+            last_log_ns: now,
         }
+    }
+
+    /// What the loop counted so far.
+    pub fn counters(&self) -> &ControllerCounters {
+        &self.counters
     }
 
     /// Runs the configured number of cycles, or until `stop`. On the way
@@ -214,10 +250,32 @@ impl<'a> ControllerLoop<'a> {
         stop: &AtomicBool,
         preset: &str,
     ) -> (ControllerReport, Result<(), ControllerError>) {
-        let result = match self.settings.mode {
-            Mode::Lockstep => self.run_lockstep(stop),
-            Mode::Realtime => self.run_realtime(stop, &MonotonicClock),
-        };
+        let result = self.run_cycles(stop, self.settings.cycles);
+        self.finish(preset, result)
+    }
+
+    /// Runs until `until_cycles` cycles have been computed in all (capped at
+    /// the configured number), or until `stop`. Can be called again to go
+    /// on; the per-cycle path allocates nothing.
+    pub fn run_cycles(
+        &mut self,
+        stop: &AtomicBool,
+        until_cycles: u64,
+    ) -> Result<(), ControllerError> {
+        let until = until_cycles.min(self.settings.cycles);
+        match self.settings.mode {
+            Mode::Lockstep => self.run_lockstep(stop, until),
+            Mode::Realtime => self.run_realtime(stop, until),
+        }
+    }
+
+    /// Sends the safe command, logs the whole run's statistics and returns
+    /// the report together with `result`.
+    pub fn finish(
+        mut self,
+        preset: &str,
+        result: Result<(), ControllerError>,
+    ) -> (ControllerReport, Result<(), ControllerError>) {
         self.command_safe();
         self.log_window(true);
         let report = ControllerReport {
@@ -230,13 +288,13 @@ impl<'a> ControllerLoop<'a> {
         (report, result)
     }
 
-    fn run_lockstep(&mut self, stop: &AtomicBool) -> Result<(), ControllerError> {
-        while self.counters.cycles < self.settings.cycles && !stop.load(Ordering::Relaxed) {
-            let release = monotonic_ns();
-            let Some(state) = self.wait_for_answer(release, stop)? else {
+    fn run_lockstep(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
+        while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
+            let since = self.clock.now_ns();
+            let Some(state) = self.wait_for_answer(since, stop)? else {
                 return Ok(());
             };
-            let start = monotonic_ns();
+            let start = self.clock.now_ns();
             self.cycle(&state, start, None)?;
         }
         Ok(())
@@ -260,7 +318,7 @@ impl<'a> ControllerLoop<'a> {
             if stop.load(Ordering::Relaxed) {
                 return Ok(None);
             }
-            let waited = monotonic_ns().saturating_sub(since_ns);
+            let waited = self.clock.now_ns().saturating_sub(since_ns);
             if waited > self.settings.lockstep_timeout_ns {
                 self.counters.plant_lost_events += 1;
                 return Err(ControllerError::PlantLost(format!(
@@ -302,62 +360,61 @@ impl<'a> ControllerLoop<'a> {
         Ok(newest)
     }
 
-    fn run_realtime<C: Clock>(
-        &mut self,
-        stop: &AtomicBool,
-        clock: &C,
-    ) -> Result<(), ControllerError> {
+    fn run_realtime(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
         let period = self.settings.period_ns;
-        // Wait (without a deadline) for the plant's first state, then start
-        // the clock from there.
-        let since = clock.now_ns();
-        let Some(first) = self.wait_for_answer(since, stop)? else {
-            return Ok(());
-        };
-        let mut deadline = clock.now_ns();
-        let mut pending = Some(first);
-        let mut previous_release: Option<u64> = None;
-        let mut stale_in_row = 0u32;
-        while self.counters.cycles < self.settings.cycles && !stop.load(Ordering::Relaxed) {
-            clock.sleep_until_ns(deadline);
-            let release = clock.now_ns();
+        if self.schedule.deadline_ns.is_none() {
+            // Wait (without a deadline) for the plant's first state, then
+            // start the clock from there.
+            let since = self.clock.now_ns();
+            let Some(first) = self.wait_for_answer(since, stop)? else {
+                return Ok(());
+            };
+            self.pending = Some(first);
+            self.schedule.deadline_ns = Some(self.clock.now_ns());
+        }
+        while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
+            let deadline = self.schedule.deadline_ns.unwrap_or_default();
+            self.clock.sleep_until_ns(deadline);
+            let release = self.clock.now_ns();
             let lateness = release.saturating_sub(deadline);
-            if let Some(prev) = previous_release {
-                self.record(|h| h.period.record_ns(release - prev));
+            if let Some(prev) = self.schedule.previous_release_ns {
+                self.record(|h| h.period.record_ns(release.saturating_sub(prev)));
             }
-            previous_release = Some(release);
-            let state = match pending.take() {
+            self.schedule.previous_release_ns = Some(release);
+            let state = match self.pending.take() {
                 Some(s) => Some(s),
                 None => self.newest_state()?,
             };
             match state {
                 Some(state) => {
-                    stale_in_row = 0;
+                    self.schedule.stale_in_row = 0;
                     self.cycle(&state, release, Some(lateness))?;
                 }
                 None => {
                     self.counters.states_stale += 1;
-                    stale_in_row += 1;
-                    if stale_in_row >= self.settings.lost_after {
+                    self.schedule.stale_in_row += 1;
+                    if self.schedule.stale_in_row >= self.settings.lost_after {
                         self.counters.plant_lost_events += 1;
                         return Err(ControllerError::PlantLost(format!(
-                            "no new joint state for {stale_in_row} cycles"
+                            "no new joint state for {} cycles",
+                            self.schedule.stale_in_row
                         )));
+                    }
+                    let execution = self.clock.now_ns().saturating_sub(release);
+                    if lateness + execution > self.settings.budget_ns {
+                        self.counters.deadline_misses += 1;
                     }
                 }
             }
-            let execution = clock.now_ns().saturating_sub(release);
-            if lateness + execution > self.settings.budget_ns {
-                self.counters.deadline_misses += 1;
-            }
-            deadline += period;
-            let now = clock.now_ns();
-            if now > deadline {
+            let mut next = deadline + period;
+            let now = self.clock.now_ns();
+            if now > next {
                 // Missed whole periods are skipped, not caught up in a burst.
-                let missed = (now - deadline) / period + 1;
+                let missed = (now - next) / period + 1;
                 self.counters.skipped_periods += missed;
-                deadline += missed * period;
+                next += missed * period;
             }
+            self.schedule.deadline_ns = Some(next);
         }
         Ok(())
     }
@@ -413,11 +470,14 @@ impl<'a> ControllerLoop<'a> {
         };
         self.ports.publish(&command)?;
         self.sent.remember(command.sequence, stamp_ns);
-        let execution = monotonic_ns().saturating_sub(release_ns);
+        let execution = self.clock.now_ns().saturating_sub(release_ns);
         let sample = self
             .tracker
             .add(state.time_s, &desired, state.contact_force_n, &out);
         let missed = lateness_ns + execution > self.settings.budget_ns;
+        if missed {
+            self.counters.deadline_misses += 1;
+        }
         let mut flags = 0;
         if self.law.compensator().is_some() {
             flags |= telemetry_flags::NN_ACTIVE;
@@ -461,7 +521,7 @@ impl<'a> ControllerLoop<'a> {
         if let Some(rt) = round_trip {
             self.record(|h| h.round_trip.record_ns(rt));
         }
-        let now = monotonic_ns();
+        let now = self.clock.now_ns();
         if now.saturating_sub(self.last_log_ns) >= self.settings.log_interval_ns {
             self.last_log_ns = now;
             self.log_window(false);

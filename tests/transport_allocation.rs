@@ -1,0 +1,175 @@
+//! Allocations of the daemons' per-cycle paths with the real iceoryx2
+//! transport in the loop: a plant loop (follow clocking) in one thread and a
+//! controller loop in this one, over shared memory, under a counting global
+//! allocator that counts per thread while armed.
+//!
+//! What it shows: the project's code allocates nothing per cycle, and
+//! iceoryx2 0.10 allocates exactly one small block per sample published
+//! (`Publisher::loan_uninit` creates an `Rc` for the sample's shared state,
+//! `chunk_mut_shared_state.rs`), freed when the sample is sent. The test
+//! pins that count exactly, so a change on either side is noticed; see
+//! docs/PERFORMANCE.md.
+//!
+//! One test per file: the arming flag is global.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use nncomp::config::Config;
+use nncomp::controller_loop::{ControllerLoop, ControllerSettings, Mode};
+use nncomp::plant_loop::{PlantLoop, PlantLoopSettings};
+use nncomp::setup;
+use nncomp::transport::{ControllerPorts, PlantPorts};
+
+struct Counting;
+
+static ARMED: AtomicBool = AtomicBool::new(false);
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread while armed.
+    static MINE: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    // `try_with`: the thread-local may already be gone while a thread exits.
+    let _ = MINE.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards to the system allocator unchanged; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            count();
+        }
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ARMED.load(Ordering::Relaxed) {
+            count();
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn plant_settings(config: &Config) -> PlantLoopSettings {
+    let p = &config.plant;
+    PlantLoopSettings {
+        clocking: p.clock,
+        period_ns: 1_000_000,
+        torque_limit_nm: p.torque_limit_nm,
+        over_limit: p.over_limit,
+        safe_torque: p.safe_torque,
+        safe_damping_nm_s: p.safe_damping_nm_s,
+        // Off: this test is about allocation, and a stall of the machine
+        // must not switch the plant to its own clock.
+        watchdog_periods: 0,
+    }
+}
+
+/// Allocations while armed: on the controller thread, on the plant thread,
+/// and the plant's total of published states.
+struct Counts {
+    controller: usize,
+    plant: usize,
+    plant_states_published: u64,
+}
+
+const ARMED_CYCLES: u64 = 2000;
+
+/// Runs `mode` for 300 warm-up cycles, then 2000 armed cycles.
+fn armed_allocations(mode: Mode, instance: &str) -> Counts {
+    let config = Config::preset("tuned-case1").expect("preset");
+    let stop_plant = Arc::new(AtomicBool::new(false));
+    let plant_thread = {
+        let stop = Arc::clone(&stop_plant);
+        let settings = plant_settings(&config);
+        let plant = setup::plant(&config);
+        let instance = instance.to_owned();
+        // iceoryx2 ports are not `Send`: the plant's are opened in its thread.
+        std::thread::spawn(move || {
+            let plant_ports = PlantPorts::open(&instance).expect("plant ports");
+            let mut plant_loop = PlantLoop::new(plant, plant_ports, settings);
+            MINE.with(|c| c.set(0));
+            plant_loop.run(&stop).expect("plant loop");
+            (*plant_loop.counters(), MINE.with(|c| c.get()))
+        })
+    };
+    let controller_ports = ControllerPorts::open(instance).expect("controller ports");
+    let mut settings = ControllerSettings::from_config(&config, mode, 0.0, true);
+    settings.cycles = 2300;
+    let mut controller = ControllerLoop::new(
+        &config,
+        setup::control_law(&config),
+        controller_ports,
+        settings,
+    );
+    let stop = AtomicBool::new(false);
+    controller.run_cycles(&stop, 300).expect("warm-up");
+
+    MINE.with(|c| c.set(0));
+    ARMED.store(true, Ordering::SeqCst);
+    let result = controller.run_cycles(&stop, 300 + ARMED_CYCLES);
+    ARMED.store(false, Ordering::SeqCst);
+    let controller_allocations = MINE.with(|c| c.get());
+    result.expect("armed cycles");
+    assert_eq!(controller.counters().cycles, 2300);
+
+    let (report, result) = controller.finish("tuned-case1", Ok(()));
+    result.expect("finish");
+    stop_plant.store(true, Ordering::SeqCst);
+    let (plant, plant_allocations) = plant_thread.join().expect("plant thread");
+    assert!(plant.commands_applied >= 2300, "{plant:?}");
+    assert_eq!(
+        report.run.samples.len(),
+        2300,
+        "the recorded samples fit the preallocation"
+    );
+    Counts {
+        controller: controller_allocations,
+        plant: plant_allocations,
+        plant_states_published: plant.states_published,
+    }
+}
+
+#[test]
+fn per_cycle_allocations_are_only_iceoryx2s_one_per_sample_published() {
+    // The counter sees allocations: a sanity check of the instrument.
+    ARMED.store(true, Ordering::SeqCst);
+    let probe = vec![1u8; 64];
+    ARMED.store(false, Ordering::SeqCst);
+    assert!(ALLOCATIONS.load(Ordering::SeqCst) >= 1);
+    drop(probe);
+
+    let id = std::process::id();
+    for mode in [Mode::Lockstep, Mode::Realtime] {
+        let counts = armed_allocations(mode, &format!("alloc-{mode:?}-{id}"));
+        // The controller publishes a command and a telemetry sample per
+        // cycle: two loans, two allocations, nothing else.
+        assert_eq!(
+            counts.controller as u64,
+            2 * ARMED_CYCLES,
+            "{mode:?}: controller thread allocated {} times in {ARMED_CYCLES} cycles",
+            counts.controller
+        );
+        // The plant publishes one state per command (plus an idle
+        // republication now and then); every allocation is such a loan.
+        assert!(
+            counts.plant as u64 >= ARMED_CYCLES - 1
+                && counts.plant as u64 <= counts.plant_states_published,
+            "{mode:?}: plant thread allocated {} times for {} states published in all",
+            counts.plant,
+            counts.plant_states_published
+        );
+    }
+}
