@@ -39,23 +39,18 @@ pub fn daemon_dir() -> Result<PathBuf, String> {
         .ok_or_else(|| "nncomp has no parent directory".to_owned())
 }
 
-/// The path of daemon `name` next to `nncomp`, checked to exist and to be
-/// at least as new as `nncomp` (a stale daemon would speak an old contract).
+/// The path of daemon `name` next to `nncomp`, checked to exist. All three
+/// binaries are one package, so every `cargo build` builds them together.
 pub fn daemon_path(name: &str) -> Result<PathBuf, String> {
-    let dir = daemon_dir()?;
-    let path = dir.join(name);
-    let build = "build all three binaries with `cargo build --release` (one package, one command)";
-    let meta =
-        std::fs::metadata(&path).map_err(|_| format!("{} not found; {build}", path.display()))?;
-    let own = std::env::current_exe()
-        .and_then(std::fs::metadata)
-        .and_then(|m| m.modified());
-    if let (Ok(own), Ok(theirs)) = (own, meta.modified()) {
-        if theirs + Duration::from_secs(2) < own {
-            return Err(format!("{} is older than nncomp; {build}", path.display()));
-        }
+    let path = daemon_dir()?.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(format!(
+            "{} not found; build all three binaries with `cargo build --release`",
+            path.display()
+        ))
     }
-    Ok(path)
 }
 
 /// A fresh instance name: `run-<pid>-<ns>`.

@@ -3,12 +3,10 @@
 //! controller loop in this one, over shared memory, under a counting global
 //! allocator that counts per thread while armed.
 //!
-//! What it shows: the project's code allocates nothing per cycle, and
-//! iceoryx2 0.10 allocates exactly one small block per sample published
-//! (`Publisher::loan_uninit` creates an `Rc` for the sample's shared state,
-//! `chunk_mut_shared_state.rs`), freed when the sample is sent. The test
-//! pins that count exactly, so a change on either side is noticed; see
-//! docs/PERFORMANCE.md.
+//! Stock iceoryx2 0.10 allocates one `Rc` per sample published
+//! (`Publisher::loan_uninit`, `chunk_mut_shared_state.rs`): 3 per cycle
+//! here. The ports use `transport::rt_service::RtIpc`, which takes that box
+//! from a preallocated per-thread pool instead, so the count is zero.
 //!
 //! One test per file: the arming flag is global.
 
@@ -143,7 +141,7 @@ fn armed_allocations(mode: Mode, instance: &str) -> Counts {
 }
 
 #[test]
-fn per_cycle_allocations_are_only_iceoryx2s_one_per_sample_published() {
+fn controller_and_plant_cycles_over_iceoryx2_allocate_nothing() {
     // The counter sees allocations: a sanity check of the instrument.
     ARMED.store(true, Ordering::SeqCst);
     let probe = vec![1u8; 64];
@@ -154,22 +152,15 @@ fn per_cycle_allocations_are_only_iceoryx2s_one_per_sample_published() {
     let id = std::process::id();
     for mode in [Mode::Lockstep, Mode::Realtime] {
         let counts = armed_allocations(mode, &format!("alloc-{mode:?}-{id}"));
-        // The controller publishes a command and a telemetry sample per
-        // cycle: two loans, two allocations, nothing else.
         assert_eq!(
-            counts.controller as u64,
-            2 * ARMED_CYCLES,
+            counts.controller, 0,
             "{mode:?}: controller thread allocated {} times in {ARMED_CYCLES} cycles",
             counts.controller
         );
-        // The plant publishes one state per command (plus an idle
-        // republication now and then); every allocation is such a loan.
-        assert!(
-            counts.plant as u64 >= ARMED_CYCLES - 1
-                && counts.plant as u64 <= counts.plant_states_published,
-            "{mode:?}: plant thread allocated {} times for {} states published in all",
-            counts.plant,
-            counts.plant_states_published
+        assert_eq!(
+            counts.plant, 0,
+            "{mode:?}: plant thread allocated {} times ({} states published in all)",
+            counts.plant, counts.plant_states_published
         );
     }
 }

@@ -8,6 +8,10 @@
 //! (iceoryx2's default), which is how a restarted daemon replaces one killed
 //! with `kill -9`.
 //!
+//! All ports use [`Svc`] ([`rt_service::RtIpc`]), which is iceoryx2's `ipc`
+//! service with the per-sample `Rc` taken from a preallocated pool; on the
+//! wire it is `ipc::Service`.
+//!
 //! Besides the three publish-subscribe services of [`crate::wire`], two event
 //! services wake a waiting peer: `.../command_ready` (controller to plant) and
 //! `.../state_ready` (plant to controller). Both are optional for a bridge:
@@ -24,6 +28,12 @@ use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
 
 use crate::wire::{self, JointState, ServiceNames, Telemetry, TorqueCommand};
+
+pub mod rt_service;
+
+/// The service flavour every port of this project uses: `ipc::Service`
+/// with pooled sample state, so that publishing allocates nothing.
+pub type Svc = rt_service::RtIpc;
 
 /// Buffer of the joint-state subscriber: a controller that fell behind reads
 /// the newest of at most this many states (older ones are overwritten).
@@ -73,13 +83,13 @@ fn setup<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Trans
 
 /// A node of the given role (`plant`, `controller`, `monitor`) of instance
 /// `instance`, with iceoryx2's signal handling off.
-fn node(role: &str, instance: &str) -> Result<Node<ipc::Service>, TransportError> {
+fn node(role: &str, instance: &str) -> Result<Node<Svc>, TransportError> {
     let name = format!("nncomp-{role}-{instance}");
     let node_name = NodeName::new(&name).map_err(setup(format!("node name {name}")))?;
     NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<Svc>()
         .map_err(setup(format!("node {name}")))
 }
 
@@ -88,19 +98,13 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
 }
 
 type StateService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, JointState, ()>;
-type CommandService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-    ipc::Service,
-    TorqueCommand,
-    (),
->;
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, JointState, ()>;
+type CommandService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, TorqueCommand, ()>;
 type TelemetryService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, Telemetry, ()>;
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, Telemetry, ()>;
 
-fn state_service(
-    node: &Node<ipc::Service>,
-    names: &ServiceNames,
-) -> Result<StateService, TransportError> {
+fn state_service(node: &Node<Svc>, names: &ServiceNames) -> Result<StateService, TransportError> {
     node.service_builder(&service_name(&names.joint_state)?)
         .publish_subscribe::<JointState>()
         .max_publishers(MAX_STATE_PUBLISHERS)
@@ -113,7 +117,7 @@ fn state_service(
 }
 
 fn command_service(
-    node: &Node<ipc::Service>,
+    node: &Node<Svc>,
     names: &ServiceNames,
 ) -> Result<CommandService, TransportError> {
     node.service_builder(&service_name(&names.torque_command)?)
@@ -128,7 +132,7 @@ fn command_service(
 }
 
 fn telemetry_service(
-    node: &Node<ipc::Service>,
+    node: &Node<Svc>,
     names: &ServiceNames,
 ) -> Result<TelemetryService, TransportError> {
     node.service_builder(&service_name(&names.telemetry)?)
@@ -142,29 +146,23 @@ fn telemetry_service(
         .map_err(setup(names.telemetry.clone()))
 }
 
-type EventService = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+type EventService = iceoryx2::service::port_factory::event::PortFactory<Svc>;
 
-fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventService, TransportError> {
+fn event_service(node: &Node<Svc>, name: &str) -> Result<EventService, TransportError> {
     node.service_builder(&service_name(name)?)
         .event()
         .open_or_create()
         .map_err(setup(name.to_owned()))
 }
 
-fn notifier(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<Notifier<ipc::Service>, TransportError> {
+fn notifier(node: &Node<Svc>, name: &str) -> Result<Notifier<Svc>, TransportError> {
     event_service(node, name)?
         .notifier_builder()
         .create()
         .map_err(setup(format!("notifier on {name}")))
 }
 
-fn listener(
-    node: &Node<ipc::Service>,
-    name: &str,
-) -> Result<Listener<ipc::Service>, TransportError> {
+fn listener(node: &Node<Svc>, name: &str) -> Result<Listener<Svc>, TransportError> {
     event_service(node, name)?
         .listener_builder()
         .create()
@@ -181,10 +179,7 @@ fn state_ready_name(instance: &str) -> String {
 
 /// Drains `listener` without blocking, or waits up to `timeout` for one
 /// notification. Returns whether anything arrived.
-fn wait_event(
-    listener: &Listener<ipc::Service>,
-    timeout: Duration,
-) -> Result<bool, TransportError> {
+fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> Result<bool, TransportError> {
     let n = if timeout.is_zero() {
         listener.try_wait(|_| {})
     } else {
@@ -195,12 +190,12 @@ fn wait_event(
 
 /// The plant's side: publishes joint states, receives commands.
 pub struct PlantPorts {
-    state: Publisher<ipc::Service, JointState, ()>,
-    commands: Subscriber<ipc::Service, TorqueCommand, ()>,
-    state_ready: Notifier<ipc::Service>,
-    command_ready: Listener<ipc::Service>,
+    state: Publisher<Svc, JointState, ()>,
+    commands: Subscriber<Svc, TorqueCommand, ()>,
+    state_ready: Notifier<Svc>,
+    command_ready: Listener<Svc>,
     // Declared last, so dropped after the ports.
-    node: Node<ipc::Service>,
+    node: Node<Svc>,
 }
 
 impl PlantPorts {
@@ -257,7 +252,7 @@ impl PlantPorts {
     }
 
     /// The iceoryx2 node of this role.
-    pub fn node(&self) -> &Node<ipc::Service> {
+    pub fn node(&self) -> &Node<Svc> {
         &self.node
     }
 }
@@ -265,12 +260,12 @@ impl PlantPorts {
 /// The controller's side: receives joint states, publishes commands and
 /// telemetry.
 pub struct ControllerPorts {
-    states: Subscriber<ipc::Service, JointState, ()>,
-    command: Publisher<ipc::Service, TorqueCommand, ()>,
-    telemetry: Publisher<ipc::Service, Telemetry, ()>,
-    command_ready: Notifier<ipc::Service>,
-    state_ready: Listener<ipc::Service>,
-    node: Node<ipc::Service>,
+    states: Subscriber<Svc, JointState, ()>,
+    command: Publisher<Svc, TorqueCommand, ()>,
+    telemetry: Publisher<Svc, Telemetry, ()>,
+    command_ready: Notifier<Svc>,
+    state_ready: Listener<Svc>,
+    node: Node<Svc>,
 }
 
 impl ControllerPorts {
@@ -340,15 +335,15 @@ impl ControllerPorts {
     }
 
     /// The iceoryx2 node of this role.
-    pub fn node(&self) -> &Node<ipc::Service> {
+    pub fn node(&self) -> &Node<Svc> {
         &self.node
     }
 }
 
 /// A monitor: receives telemetry, never publishes.
 pub struct MonitorPorts {
-    telemetry: Subscriber<ipc::Service, Telemetry, ()>,
-    _node: Node<ipc::Service>,
+    telemetry: Subscriber<Svc, Telemetry, ()>,
+    _node: Node<Svc>,
 }
 
 impl MonitorPorts {
@@ -382,10 +377,10 @@ impl MonitorPorts {
 /// Whether a live node of `role` serves `instance` (by iceoryx2's node
 /// list and file-lock liveness). Not real-time safe: it reads the file
 /// system. Dead nodes found on the way are cleaned up.
-pub fn peer_alive(own: &Node<ipc::Service>, role: &str, instance: &str) -> bool {
+pub fn peer_alive(own: &Node<Svc>, role: &str, instance: &str) -> bool {
     let wanted = format!("nncomp-{role}-{instance}");
     let mut alive = false;
-    let _ = Node::<ipc::Service>::list(own.config(), |state| {
+    let _ = Node::<Svc>::list(own.config(), |state| {
         if let NodeState::Alive(view) = &state {
             if let Some(details) = view.details() {
                 if details.name().as_str() == wanted {
