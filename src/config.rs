@@ -16,6 +16,7 @@ use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{NnInput, MAX_TAPS};
 use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
 use crate::plant_loop::{Clocking, OverLimit, SafeTorque};
+use crate::rt::setup::RealtimeConfig;
 use crate::trajectory::SineTrajectory;
 
 /// The presets shipped with the project: `(name, TOML text)`.
@@ -106,7 +107,7 @@ impl Default for RunConfig {
 }
 
 /// `[plant]`: the true robot and its integrator.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
     /// RK4 steps per sample. Default 10. Range [1, 1000].
@@ -130,6 +131,8 @@ pub struct PlantConfig {
     /// Sample periods without a command before the watchdog applies the
     /// safe torque; 0 turns it off. Default 3. Range [0, 100000].
     pub watchdog_periods: u32,
+    /// Real-time set-up of the plant process.
+    pub realtime: RealtimeConfig,
 }
 
 impl Default for PlantConfig {
@@ -144,12 +147,13 @@ impl Default for PlantConfig {
             safe_torque: SafeTorque::Damping,
             safe_damping_nm_s: 2.0,
             watchdog_periods: 3,
+            realtime: RealtimeConfig::default(),
         }
     }
 }
 
 /// `[controller]`: gains of eqs. (26)-(28) and the nominal model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// `Lambda1` in 1/s. Default 30 (paper). Range > 0.
@@ -173,6 +177,11 @@ pub struct ControllerConfig {
     pub lockstep_timeout_s: f64,
     /// Wall time between two statistics log events, s. Default 1. Range (0, 3600].
     pub log_interval_s: f64,
+    /// Deadline budget (wake-up lateness + execution) in us; 0 means one
+    /// sample period. Default 0.
+    pub budget_us: u32,
+    /// Real-time set-up of the controller process.
+    pub realtime: RealtimeConfig,
 }
 
 impl Default for ControllerConfig {
@@ -187,6 +196,8 @@ impl Default for ControllerConfig {
             lost_after_cycles: 50,
             lockstep_timeout_s: 2.0,
             log_interval_s: 1.0,
+            budget_us: 0,
+            realtime: RealtimeConfig::default(),
         }
     }
 }
@@ -342,7 +353,46 @@ impl Config {
             "is not reachable on the wall (or singular)",
         )?;
 
+        check(
+            "plant.torque_limit_nm",
+            plant.torque_limit_nm,
+            plant.torque_limit_nm > 0.0 && plant.torque_limit_nm.is_finite(),
+            "must be > 0",
+        )?;
+        check(
+            "plant.safe_damping_nm_s",
+            plant.safe_damping_nm_s,
+            plant.safe_damping_nm_s >= 0.0 && plant.safe_damping_nm_s.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "plant.watchdog_periods",
+            plant.watchdog_periods,
+            plant.watchdog_periods <= 100_000,
+            "must be in [0, 100000]",
+        )?;
+        check_realtime("plant.realtime", &plant.realtime)?;
+
         let c = &self.controller;
+        check_realtime("controller.realtime", &c.realtime)?;
+        check(
+            "controller.lost_after_cycles",
+            c.lost_after_cycles,
+            (1..=100_000).contains(&c.lost_after_cycles),
+            "must be in [1, 100000]",
+        )?;
+        check(
+            "controller.lockstep_timeout_s",
+            c.lockstep_timeout_s,
+            c.lockstep_timeout_s > 0.0 && c.lockstep_timeout_s <= 600.0,
+            "must be in (0, 600]",
+        )?;
+        check(
+            "controller.log_interval_s",
+            c.log_interval_s,
+            c.log_interval_s > 0.0 && c.log_interval_s <= 3600.0,
+            "must be in (0, 3600]",
+        )?;
         check(
             "controller.lambda1",
             c.lambda1,
@@ -509,6 +559,32 @@ fn check<T: fmt::Display>(
     }
 }
 
+fn check_realtime(prefix: &'static str, r: &RealtimeConfig) -> Result<(), ConfigError> {
+    let (prio, margin) = if prefix == "plant.realtime" {
+        (
+            "plant.realtime.fifo_priority",
+            "plant.realtime.spin_margin_us",
+        )
+    } else {
+        (
+            "controller.realtime.fifo_priority",
+            "controller.realtime.spin_margin_us",
+        )
+    };
+    check(
+        prio,
+        r.fifo_priority,
+        r.fifo_priority <= 99,
+        "must be in [0, 99]",
+    )?;
+    check(
+        margin,
+        r.spin_margin_us,
+        r.spin_margin_us <= 500,
+        "must be in [0, 500]",
+    )
+}
+
 fn check_dynamics(prefix: &'static str, d: &FiveBarDynamics) -> Result<(), ConfigError> {
     let (k11, k22, k12, kc) = match prefix {
         "plant.dynamics" => (
@@ -587,6 +663,29 @@ mod tests {
             err.contains("run.sample_period_s") && err.contains("-0.001"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn daemon_settings_are_range_checked_too() {
+        for (text, key) in [
+            ("[plant]\ntorque_limit_nm = 0.0\n", "plant.torque_limit_nm"),
+            ("[plant]\nclock = \"sometimes\"\n", "sometimes"),
+            (
+                "[controller]\nlost_after_cycles = 0\n",
+                "controller.lost_after_cycles",
+            ),
+            (
+                "[controller.realtime]\nfifo_priority = 120\n",
+                "controller.realtime.fifo_priority",
+            ),
+            (
+                "[plant.realtime]\nspin_margin_us = 900\n",
+                "plant.realtime.spin_margin_us",
+            ),
+        ] {
+            let err = Config::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains(key), "{text}: {err}");
+        }
     }
 
     #[test]

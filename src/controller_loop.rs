@@ -62,6 +62,8 @@ pub struct ControllerSettings {
     pub window_from_s: f64,
     /// Deadline budget (lateness + execution) in ns.
     pub budget_ns: u64,
+    /// Sleep until this long before a deadline, then spin to it (0: off), ns.
+    pub spin_margin_ns: u64,
     /// Stale cycles in a row (real time) after which the plant is lost.
     pub lost_after: u32,
     /// How long a lockstep cycle waits for the plant before it is lost, ns.
@@ -82,7 +84,12 @@ impl ControllerSettings {
             period_ns,
             cycles: crate::sim::cycle_count(config),
             window_from_s,
-            budget_ns: period_ns,
+            budget_ns: if c.budget_us == 0 {
+                period_ns
+            } else {
+                u64::from(c.budget_us) * 1000
+            },
+            spin_margin_ns: u64::from(c.realtime.spin_margin_us) * 1000,
             lost_after: c.lost_after_cycles,
             lockstep_timeout_ns: (c.lockstep_timeout_s * 1e9) as u64,
             log_interval_ns: (c.log_interval_s * 1e9) as u64,
@@ -187,6 +194,9 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     command_sequence: u64,
     round_trip_seen: u64,
     last_log_ns: u64,
+    /// Misses not yet reported by a (rate-limited) warning.
+    misses_unreported: u64,
+    last_miss_warning_ns: Option<u64>,
 }
 
 impl<'a> ControllerLoop<'a, MonotonicClock> {
@@ -234,6 +244,8 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             command_sequence: 0,
             round_trip_seen: 0,
             last_log_ns: now,
+            misses_unreported: 0,
+            last_miss_warning_ns: None,
         }
     }
 
@@ -374,7 +386,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         }
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
             let deadline = self.schedule.deadline_ns.unwrap_or_default();
-            self.clock.sleep_until_ns(deadline);
+            self.sleep_until(deadline);
             let release = self.clock.now_ns();
             let lateness = release.saturating_sub(deadline);
             if let Some(prev) = self.schedule.previous_release_ns {
@@ -402,7 +414,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                     }
                     let execution = self.clock.now_ns().saturating_sub(release);
                     if lateness + execution > self.settings.budget_ns {
-                        self.counters.deadline_misses += 1;
+                        self.note_miss(lateness, execution);
                     }
                 }
             }
@@ -417,6 +429,44 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             self.schedule.deadline_ns = Some(next);
         }
         Ok(())
+    }
+
+    /// Sleeps to `deadline`; with a spin margin, sleeps to `deadline -
+    /// margin` and spins the rest (the wake-up itself costs tens of us on
+    /// virtual machines).
+    fn sleep_until(&self, deadline: u64) {
+        let margin = self.settings.spin_margin_ns;
+        if margin == 0 {
+            self.clock.sleep_until_ns(deadline);
+            return;
+        }
+        self.clock.sleep_until_ns(deadline.saturating_sub(margin));
+        while self.clock.now_ns() < deadline {
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Counts a deadline miss; warns at most once per second, saying how
+    /// many misses the warning folds in.
+    fn note_miss(&mut self, lateness_ns: u64, execution_ns: u64) {
+        self.counters.deadline_misses += 1;
+        self.misses_unreported += 1;
+        let now = self.clock.now_ns();
+        let due = self
+            .last_miss_warning_ns
+            .is_none_or(|t| now.saturating_sub(t) >= 1_000_000_000);
+        if due {
+            tracing::warn!(
+                misses = self.misses_unreported,
+                total_misses = self.counters.deadline_misses,
+                lateness_us = lateness_ns as f64 / 1e3,
+                execution_us = execution_ns as f64 / 1e3,
+                budget_us = self.settings.budget_ns as f64 / 1e3,
+                "deadline missed (this warning folds in every miss since the last one)"
+            );
+            self.misses_unreported = 0;
+            self.last_miss_warning_ns = Some(now);
+        }
     }
 
     fn record(&mut self, f: impl Fn(&mut CycleHistograms)) {
@@ -474,9 +524,10 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         let sample = self
             .tracker
             .add(state.time_s, &desired, state.contact_force_n, &out);
-        let missed = lateness_ns + execution > self.settings.budget_ns;
+        // Only a timed cycle can miss its deadline.
+        let missed = lateness.is_some() && lateness_ns + execution > self.settings.budget_ns;
         if missed {
-            self.counters.deadline_misses += 1;
+            self.note_miss(lateness_ns, execution);
         }
         let mut flags = 0;
         if self.law.compensator().is_some() {

@@ -12,6 +12,7 @@ use tracing_subscriber::EnvFilter;
 use crate::config::Config;
 use crate::controller_loop::{ControllerCounters, ControllerLoop, ControllerSettings, Mode};
 use crate::plant_loop::{Clocking, PlantCounters, PlantLoop, PlantLoopSettings};
+use crate::rt::setup::{self as rt_setup, RealtimeInForce};
 use crate::rt::signals;
 use crate::rt::stats::CycleTiming;
 use crate::sim::Summary;
@@ -141,6 +142,8 @@ pub struct PlantSummary {
     pub counters: PlantCounters,
     /// Simulation time reached, s.
     pub time_s: f64,
+    /// Real-time settings actually in force.
+    pub realtime: RealtimeInForce,
     /// Why it stopped, if not by a signal.
     pub error: Option<String>,
 }
@@ -179,6 +182,7 @@ pub fn plant_main(args: PlantArgs) -> ExitCode {
         Ok(p) => p,
         Err(e) => return fail(1, "nncomp-plant", &e.to_string()),
     };
+    let realtime = rt_setup::apply(&config.plant.realtime);
     tracing::info!(instance = %args.common.instance, clock = ?settings.clocking, "plant running");
     let mut plant_loop = PlantLoop::new(setup::plant(&config), ports, settings);
     let result = plant_loop.run(&stop);
@@ -189,6 +193,7 @@ pub fn plant_main(args: PlantArgs) -> ExitCode {
         pid: std::process::id(),
         counters: *plant_loop.counters(),
         time_s: plant_loop.counters().samples as f64 * config.run.sample_period_s,
+        realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };
     print_summary(&summary, args.common.json, || plant_table(&summary));
@@ -239,6 +244,8 @@ pub struct ControllerSummary {
     pub states_stale: u64,
     /// Times the plant was declared lost.
     pub plant_lost_events: u64,
+    /// Real-time settings actually in force.
+    pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
     pub error: Option<String>,
 }
@@ -309,6 +316,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Err(e) => return fail(1, "nncomp-controller", &e.to_string()),
     };
     let settings = ControllerSettings::from_config(&config, mode, args.from, args.csv.is_some());
+    let realtime = rt_setup::apply(&config.controller.realtime);
     tracing::info!(instance = %args.common.instance, mode = ?mode, cycles = settings.cycles, "controller running");
     let controller = ControllerLoop::new(&config, setup::control_law(&config), ports, settings);
     let (report, result) = controller.run(&stop, &args.common.preset);
@@ -328,6 +336,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         timing: TimingSummary::new(report.timing, &report.counters),
         states_stale: report.counters.states_stale,
         plant_lost_events: report.counters.plant_lost_events,
+        realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };
     print_summary(&summary, args.common.json, || {

@@ -186,6 +186,9 @@ pub struct PlantLoop {
     /// Monotonic time of the last command received.
     last_command_ns: u64,
     watchdog_tripped: bool,
+    /// The last command asked for the safe torque (a controller signing
+    /// off): the watchdog has nothing to guard until the next enabled one.
+    safe_requested: bool,
 }
 
 impl PlantLoop {
@@ -202,6 +205,7 @@ impl PlantLoop {
             held: None,
             last_command_ns: monotonic_ns(),
             watchdog_tripped: false,
+            safe_requested: false,
         }
     }
 
@@ -220,12 +224,15 @@ impl PlantLoop {
         }
     }
 
-    /// The watchdog arms with the first command accepted: before it, the
-    /// plant is at rest (follow) or holds the safe torque (free-run) anyway.
+    /// The watchdog arms with the first command accepted (before it, the
+    /// plant is at rest in follow clocking and holds the safe torque in
+    /// free-run) and disarms on a disabled command, after which the plant
+    /// already applies the safe torque.
     fn watchdog_expired(&self, now_ns: u64) -> bool {
         let periods = u64::from(self.settings.watchdog_periods);
         periods > 0
             && self.last_applied > 0
+            && !self.safe_requested
             && now_ns.saturating_sub(self.last_command_ns) > periods * self.settings.period_ns
     }
 
@@ -339,6 +346,7 @@ impl PlantLoop {
                 }
                 self.last_applied = cmd.sequence;
                 self.last_command_ns = now_ns;
+                self.safe_requested = false;
                 if self.watchdog_tripped {
                     self.watchdog_tripped = false;
                     self.flags &= !state_flags::WATCHDOG_TRIPPED;
@@ -353,6 +361,7 @@ impl PlantLoop {
                 c.commands_disabled += 1;
                 self.last_applied = cmd.sequence;
                 self.last_command_ns = now_ns;
+                self.safe_requested = true;
                 return None;
             }
             Verdict::RejectVersion => c.commands_rejected_version += 1,

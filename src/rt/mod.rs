@@ -2,5 +2,6 @@
 //! timing statistics, and the signal flag the daemons share.
 
 pub mod clock;
+pub mod setup;
 pub mod signals;
 pub mod stats;
