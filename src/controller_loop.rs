@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::control_law::{ControlFault, Measurement};
 use crate::rt::clock::{monotonic_ns, Clock, MonotonicClock};
+use crate::rt::deadline::{DeadlineSchedule, Staleness};
 use crate::rt::stats::{CycleHistograms, CycleTiming};
 use crate::setup::FiveBarLaw;
 use crate::sim::{SimRun, Tracker};
@@ -166,15 +167,6 @@ impl SentStamps {
     }
 }
 
-/// Where a real-time run is between calls of [`ControllerLoop::run_cycles`].
-#[derive(Debug, Clone, Copy, Default)]
-struct Schedule {
-    /// Next release deadline, ns; `None` before the first state arrived.
-    deadline_ns: Option<u64>,
-    previous_release_ns: Option<u64>,
-    stale_in_row: u32,
-}
-
 /// The controller daemon, generic over its clock so that the deadline
 /// accounting can be driven by a fake clock in tests.
 pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
@@ -188,7 +180,9 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     whole: CycleHistograms,
     window: CycleHistograms,
     sent: SentStamps,
-    schedule: Schedule,
+    /// Deadline accounting; `None` until the first state arrived.
+    schedule: Option<DeadlineSchedule>,
+    previous_release_ns: Option<u64>,
     pending: Option<JointState>,
     last_state_sequence: Option<u64>,
     command_sequence: u64,
@@ -238,7 +232,8 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             whole: CycleHistograms::default(),
             window: CycleHistograms::default(),
             sent: SentStamps::default(),
-            schedule: Schedule::default(),
+            schedule: None,
+            previous_release_ns: None,
             pending: None,
             last_state_sequence: None,
             command_sequence: 0,
@@ -373,8 +368,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
     }
 
     fn run_realtime(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
-        let period = self.settings.period_ns;
-        if self.schedule.deadline_ns.is_none() {
+        if self.schedule.is_none() {
             // Wait (without a deadline) for the plant's first state, then
             // start the clock from there.
             let since = self.clock.now_ns();
@@ -382,51 +376,56 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                 return Ok(());
             };
             self.pending = Some(first);
-            self.schedule.deadline_ns = Some(self.clock.now_ns());
+            let s = &self.settings;
+            self.schedule = Some(DeadlineSchedule::new(
+                self.clock.now_ns(),
+                s.period_ns,
+                s.budget_ns,
+                s.lost_after,
+            ));
         }
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
-            let deadline = self.schedule.deadline_ns.unwrap_or_default();
+            let Some(mut schedule) = self.schedule else {
+                break;
+            };
+            let deadline = schedule.deadline_ns();
             self.sleep_until(deadline);
             let release = self.clock.now_ns();
-            let lateness = release.saturating_sub(deadline);
-            if let Some(prev) = self.schedule.previous_release_ns {
+            let lateness = schedule.released(release);
+            if let Some(prev) = self.previous_release_ns {
                 self.record(|h| h.period.record_ns(release.saturating_sub(prev)));
             }
-            self.schedule.previous_release_ns = Some(release);
+            self.previous_release_ns = Some(release);
             let state = match self.pending.take() {
                 Some(s) => Some(s),
                 None => self.newest_state()?,
             };
-            match state {
+            let lost = match state {
                 Some(state) => {
-                    self.schedule.stale_in_row = 0;
+                    schedule.fresh();
                     self.cycle(&state, release, Some(lateness))?;
+                    None
                 }
-                None => {
-                    self.counters.states_stale += 1;
-                    self.schedule.stale_in_row += 1;
-                    if self.schedule.stale_in_row >= self.settings.lost_after {
-                        self.counters.plant_lost_events += 1;
-                        return Err(ControllerError::PlantLost(format!(
-                            "no new joint state for {} cycles",
-                            self.schedule.stale_in_row
-                        )));
-                    }
-                    let execution = self.clock.now_ns().saturating_sub(release);
-                    if lateness + execution > self.settings.budget_ns {
-                        self.note_miss(lateness, execution);
-                    }
-                }
-            }
-            let mut next = deadline + period;
+                None => match schedule.stale() {
+                    Staleness::Tolerated => None,
+                    Staleness::Lost(n) => Some(n),
+                },
+            };
             let now = self.clock.now_ns();
-            if now > next {
-                // Missed whole periods are skipped, not caught up in a burst.
-                let missed = (now - next) / period + 1;
-                self.counters.skipped_periods += missed;
-                next += missed * period;
+            let execution = now.saturating_sub(release);
+            if schedule.finished(lateness, execution, now) {
+                self.note_miss(lateness, execution);
             }
-            self.schedule.deadline_ns = Some(next);
+            let counts = schedule.counts();
+            self.counters.states_stale = counts.stale;
+            self.counters.skipped_periods = counts.skipped_periods;
+            self.schedule = Some(schedule);
+            if let Some(n) = lost {
+                self.counters.plant_lost_events += 1;
+                return Err(ControllerError::PlantLost(format!(
+                    "no new joint state for {n} cycles"
+                )));
+            }
         }
         Ok(())
     }
@@ -524,11 +523,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         let sample = self
             .tracker
             .add(state.time_s, &desired, state.contact_force_n, &out);
-        // Only a timed cycle can miss its deadline.
+        // Flagged here from the execution so far; counted by the schedule
+        // once the cycle is over. Lockstep cycles have no deadline.
         let missed = lateness.is_some() && lateness_ns + execution > self.settings.budget_ns;
-        if missed {
-            self.note_miss(lateness_ns, execution);
-        }
         let mut flags = 0;
         if self.law.compensator().is_some() {
             flags |= telemetry_flags::NN_ACTIVE;

@@ -2,6 +2,7 @@
 //! timing statistics, and the signal flag the daemons share.
 
 pub mod clock;
+pub mod deadline;
 pub mod setup;
 pub mod signals;
 pub mod stats;
