@@ -5,6 +5,7 @@ Usage: cargo build --release && python3 scripts/reproduce.py > /tmp/tables.md
 Every number is the RMS over [6 s, 12 s] of a 12 s run at T = 1 ms.
 """
 import json
+import re
 import os
 import subprocess
 import sys
@@ -32,11 +33,13 @@ def sim(preset, overlay="", nn=True):
 
 
 def stopped_at(s):
-    """`stopped at t = ...` for a run that ended on a fault, else None."""
+    """`stopped at t = ... s (why)` for a run that ended on a fault, else None."""
     if "stopped" not in s:
         return None
     text = s["stopped"]
-    return "stopped (" + text[text.find("at t ="):text.find(" s ") + 2] + ")" if "at t =" in text else "stopped"
+    t = re.search(r"at t = ([0-9.]+) s", text)
+    why = "singular" if "singular" in text else "diverged" if "diverged" in text else "fault"
+    return f"stopped at {float(t.group(1)):.3f} s ({why})" if t else f"stopped ({why})"
 
 
 def mm(s, key="position_error_rms_m"):

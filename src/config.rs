@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{NnInput, MAX_TAPS};
+use crate::controller_loop::{OnPlantLost, OnPlantReturn};
 use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
 use crate::plant_loop::{Clocking, OverLimit, SafeTorque};
 use crate::rt::setup::RealtimeConfig;
@@ -180,6 +181,17 @@ pub struct ControllerConfig {
     /// Deadline budget (wake-up lateness + execution) in us; 0 means one
     /// sample period. Default 0.
     pub budget_us: u32,
+    /// When the plant is lost: `exit` (status 1, default) or `wait` for it.
+    pub on_plant_lost: OnPlantLost,
+    /// When a lost plant returns: `reset` the integrators and the NN
+    /// (default) or `keep-weights` of the NN.
+    pub on_plant_return: OnPlantReturn,
+    /// The controller stops (safe torque, exit 1) when `|e_p|` exceeds this,
+    /// m. Default 0.5 (the literal presets stay below 0.33 in 12 s). Range > 0.
+    pub max_position_error_m: f64,
+    /// ... or when `|det [J; P]|` falls below this (near a singularity),
+    /// m^2. Default 0.02 (the paper's workspace stays above 0.2). Range >= 0.
+    pub min_jacobian_det: f64,
     /// Real-time set-up of the controller process.
     pub realtime: RealtimeConfig,
 }
@@ -197,6 +209,10 @@ impl Default for ControllerConfig {
             lockstep_timeout_s: 2.0,
             log_interval_s: 1.0,
             budget_us: 0,
+            on_plant_lost: OnPlantLost::Exit,
+            on_plant_return: OnPlantReturn::Reset,
+            max_position_error_m: 0.5,
+            min_jacobian_det: 0.02,
             realtime: RealtimeConfig::default(),
         }
     }
@@ -375,6 +391,18 @@ impl Config {
 
         let c = &self.controller;
         check_realtime("controller.realtime", &c.realtime)?;
+        check(
+            "controller.max_position_error_m",
+            c.max_position_error_m,
+            c.max_position_error_m > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "controller.min_jacobian_det",
+            c.min_jacobian_det,
+            c.min_jacobian_det >= 0.0 && c.min_jacobian_det.is_finite(),
+            "must be >= 0",
+        )?;
         check(
             "controller.lost_after_cycles",
             c.lost_after_cycles,

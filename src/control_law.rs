@@ -10,7 +10,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::compensator::{Compensator, FreezeReason, MAX_INPUTS};
-use crate::model::{ConstraintKinematics, RobotDynamics};
+use crate::model::{determinant, ConstraintKinematics, RobotDynamics};
 use crate::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
 use crate::trajectory::Desired;
 
@@ -32,6 +32,23 @@ pub struct Gains {
     /// Integral force gain `K_F` in 1/s of `r2 = lambda_d - K_F e_f` (NOTES.md
     /// finding 3; 0 is the plain reading `r2 = lambda_d`).
     pub k_f: f64,
+}
+
+/// Bounds past which the law refuses to go on (divergence guards).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guards {
+    /// Largest `|e_p|` accepted, m.
+    pub max_position_error_m: f64,
+    /// Smallest `|det [J; P]|` accepted (distance from a singularity).
+    pub min_jacobian_det: f64,
+}
+
+impl Guards {
+    /// No guard at all.
+    pub const NONE: Self = Self {
+        max_position_error_m: f64::INFINITY,
+        min_jacobian_det: 0.0,
+    };
 }
 
 /// What the network sees.
@@ -121,6 +138,26 @@ pub enum ControlFault {
         /// Time of the sample in s.
         t_s: f64,
     },
+    /// The tracking error passed its guard: the loop has diverged.
+    #[error("position error {e_p_m:.4} m exceeds the guard of {limit_m} m at t = {t_s} s: the loop diverged")]
+    PositionErrorTooLarge {
+        /// `e_p` in m.
+        e_p_m: f64,
+        /// The guard in m.
+        limit_m: f64,
+        /// Time of the sample in s.
+        t_s: f64,
+    },
+    /// The configuration is close to a singularity of `[J; P]`.
+    #[error("|det [J; P]| = {det:.4} is below the guard of {limit} at t = {t_s} s: too close to a singular configuration")]
+    NearSingular {
+        /// `det [J; P]`.
+        det: f64,
+        /// The guard.
+        limit: f64,
+        /// Time of the sample in s.
+        t_s: f64,
+    },
 }
 
 /// The controller's state between samples: the force integral, the combined
@@ -133,6 +170,7 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     sample_period_s: f64,
     wiring: NnWiring,
     nn: Option<Compensator<N>>,
+    guards: Guards,
     e_f: SVector<f64, M>,
     r_pr: SVector<f64, P>,
     /// Last `MAX_TAPS` values of `r_pr`, newest at `history[0]`.
@@ -165,6 +203,7 @@ where
                 ..wiring
             },
             nn,
+            guards: Guards::NONE,
             e_f: SVector::zeros(),
             r_pr: SVector::zeros(),
             history: [SVector::zeros(); MAX_TAPS],
@@ -172,9 +211,31 @@ where
         }
     }
 
+    /// The same law with divergence guards.
+    pub fn with_guards(mut self, guards: Guards) -> Self {
+        self.guards = guards;
+        self
+    }
+
     /// The compensator, if the law has one.
     pub fn compensator(&self) -> Option<&Compensator<N>> {
         self.nn.as_ref()
+    }
+
+    /// Forgets the force integral, the combined reference and its delay
+    /// line, so that the next sample starts the law afresh (after the plant
+    /// came back). With `keep_weights` the NN keeps what it learned;
+    /// otherwise it is rebuilt with its initial weights.
+    pub fn reset(&mut self, keep_weights: bool) {
+        self.e_f = SVector::zeros();
+        self.r_pr = SVector::zeros();
+        self.history = [SVector::zeros(); MAX_TAPS];
+        self.started = false;
+        if !keep_weights {
+            if let Some(nn) = self.nn.as_mut() {
+                *nn = Compensator::new(*nn.spec());
+            }
+        }
     }
 
     /// Norm of the NN weights (0 without NN).
@@ -224,7 +285,22 @@ where
         let lambda1 = SMatrix::<f64, P, P>::identity() * self.gains.lambda1;
         let lambda2 = SMatrix::<f64, P, M>::identity() * self.gains.lambda2;
 
+        let det = determinant(&frame.jq);
+        if det.abs() < self.guards.min_jacobian_det {
+            return Err(ControlFault::NearSingular {
+                det,
+                limit: self.guards.min_jacobian_det,
+                t_s: meas.t_s,
+            });
+        }
         let e_p = frame.r_p - desired.r_pd;
+        if e_p.amax() > self.guards.max_position_error_m {
+            return Err(ControlFault::PositionErrorTooLarge {
+                e_p_m: e_p.amax(),
+                limit_m: self.guards.max_position_error_m,
+                t_s: meas.t_s,
+            });
+        }
         let force_error = meas.lambda - desired.lambda_d;
         let e_f = self.e_f + force_error * t;
         let dr_pr = desired.dr_pd - lambda1 * e_p - lambda2 * e_f;

@@ -39,6 +39,29 @@ use crate::wire::{
 /// How long a waiting controller polls before it blocks on the state event.
 pub const SPIN_NS: u64 = 50_000;
 
+/// What the controller does when the plant is lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnPlantLost {
+    /// Command the safe torque and exit with status 1.
+    #[default]
+    Exit,
+    /// Command the safe torque and wait for the plant (or a new one) to
+    /// publish again, then start the law afresh.
+    Wait,
+}
+
+/// What survives a plant's return, with [`OnPlantLost::Wait`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnPlantReturn {
+    /// Integrators and the NN start again from their initial values.
+    #[default]
+    Reset,
+    /// Integrators restart; the NN keeps its learned weights.
+    KeepWeights,
+}
+
 /// How the controller is clocked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -73,6 +96,10 @@ pub struct ControllerSettings {
     pub log_interval_ns: u64,
     /// Keep every sample for a CSV.
     pub record: bool,
+    /// Exit or wait when the plant is lost.
+    pub on_plant_lost: OnPlantLost,
+    /// What a returning plant gets.
+    pub on_plant_return: OnPlantReturn,
 }
 
 impl ControllerSettings {
@@ -95,6 +122,8 @@ impl ControllerSettings {
             lockstep_timeout_ns: (c.lockstep_timeout_s * 1e9) as u64,
             log_interval_ns: (c.log_interval_s * 1e9) as u64,
             record,
+            on_plant_lost: c.on_plant_lost,
+            on_plant_return: c.on_plant_return,
         }
     }
 }
@@ -185,6 +214,9 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     previous_release_ns: Option<u64>,
     pending: Option<JointState>,
     last_state_sequence: Option<u64>,
+    /// Accept any state as the next one (at start, and after the plant was
+    /// lost): a restarted plant counts its states from 0 again.
+    awaiting_first_state: bool,
     command_sequence: u64,
     round_trip_seen: u64,
     last_log_ns: u64,
@@ -236,7 +268,11 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             previous_release_ns: None,
             pending: None,
             last_state_sequence: None,
-            command_sequence: 0,
+            awaiting_first_state: true,
+            // Command sequences start at the monotonic clock, in ns, so that
+            // a restarted controller continues above its predecessor and the
+            // plant does not refuse its commands as stale (docs/CONTRACT.md).
+            command_sequence: monotonic_ns(),
             round_trip_seen: 0,
             last_log_ns: now,
             misses_unreported: 0,
@@ -298,8 +334,14 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
     fn run_lockstep(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
             let since = self.clock.now_ns();
-            let Some(state) = self.wait_for_answer(since, stop)? else {
-                return Ok(());
+            let state = match self.wait_for_answer(since, stop) {
+                Ok(Some(state)) => state,
+                Ok(None) => return Ok(()),
+                Err(ControllerError::PlantLost(why)) => match self.plant_lost(why, stop)? {
+                    Some(state) => state,
+                    None => return Ok(()),
+                },
+                Err(e) => return Err(e),
             };
             let start = self.clock.now_ns();
             self.cycle(&state, start, None)?;
@@ -316,9 +358,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
     ) -> Result<Option<JointState>, ControllerError> {
         loop {
             if let Some(state) = self.newest_state()? {
-                if self.command_sequence == 0
-                    || state.last_command_sequence >= self.command_sequence
+                if self.awaiting_first_state || state.last_command_sequence >= self.command_sequence
                 {
+                    self.awaiting_first_state = false;
                     return Ok(Some(state));
                 }
             }
@@ -327,7 +369,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             }
             let waited = self.clock.now_ns().saturating_sub(since_ns);
             if waited > self.settings.lockstep_timeout_ns {
-                self.counters.plant_lost_events += 1;
+                if !self.awaiting_first_state {
+                    self.counters.plant_lost_events += 1;
+                }
                 return Err(ControllerError::PlantLost(format!(
                     "no answer to command {} within {:.1} s",
                     self.command_sequence,
@@ -357,9 +401,10 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                     sequence: state.sequence,
                 });
             }
-            let fresh = self
-                .last_state_sequence
-                .is_none_or(|last| state.sequence > last);
+            let fresh = self.awaiting_first_state
+                || self
+                    .last_state_sequence
+                    .is_none_or(|last| state.sequence > last);
             if fresh && newest.is_none_or(|n| state.sequence > n.sequence) {
                 newest = Some(state);
             }
@@ -422,12 +467,67 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             self.schedule = Some(schedule);
             if let Some(n) = lost {
                 self.counters.plant_lost_events += 1;
-                return Err(ControllerError::PlantLost(format!(
-                    "no new joint state for {n} cycles"
-                )));
+                let why = format!("no new joint state for {n} cycles");
+                match self.plant_lost(why, stop)? {
+                    Some(state) => {
+                        // Start the clock again from the plant's return.
+                        self.pending = Some(state);
+                        let s = &self.settings;
+                        self.schedule = Some(DeadlineSchedule::new(
+                            self.clock.now_ns(),
+                            s.period_ns,
+                            s.budget_ns,
+                            s.lost_after,
+                        ));
+                        self.previous_release_ns = None;
+                    }
+                    None => return Ok(()),
+                }
             }
         }
         Ok(())
+    }
+
+    /// The plant is lost: command the safe torque, then exit (returns the
+    /// error) or wait for a plant to publish again (returns its first state;
+    /// `None` if stopped meanwhile). Not real-time: the loop has stopped.
+    fn plant_lost(
+        &mut self,
+        why: String,
+        stop: &AtomicBool,
+    ) -> Result<Option<JointState>, ControllerError> {
+        self.command_safe();
+        let alive = crate::transport::peer_alive(self.ports.node(), "plant", self.ports.instance());
+        let process = if alive {
+            "its process is alive"
+        } else {
+            "its process is gone"
+        };
+        if self.settings.on_plant_lost == OnPlantLost::Exit {
+            tracing::error!(reason = %why, "plant lost ({process}): safe torque commanded, exiting");
+            return Err(ControllerError::PlantLost(format!("{why}; {process}")));
+        }
+        tracing::warn!(reason = %why, "plant lost ({process}): safe torque commanded, waiting for it");
+        self.awaiting_first_state = true;
+        self.last_state_sequence = None;
+        loop {
+            let since = self.clock.now_ns();
+            match self.wait_for_answer(since, stop) {
+                Ok(Some(state)) => {
+                    let keep = self.settings.on_plant_return == OnPlantReturn::KeepWeights;
+                    self.law.reset(keep);
+                    tracing::info!(
+                        state_sequence = state.sequence,
+                        nn_weights_kept = keep,
+                        "plant back: the law starts afresh"
+                    );
+                    return Ok(Some(state));
+                }
+                Ok(None) => return Ok(None),
+                Err(ControllerError::PlantLost(_)) => continue,
+                Err(e) => return Err(e),
+            }
+        }
     }
 
     /// Sleeps to `deadline`; with a spin margin, sleeps to `deadline -

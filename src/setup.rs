@@ -6,7 +6,7 @@ use nalgebra::{Vector1, Vector2};
 
 use crate::compensator::{Compensator, CompensatorSpec};
 use crate::config::Config;
-use crate::control_law::{ControlLaw, Gains, NnWiring};
+use crate::control_law::{ControlLaw, Gains, Guards, NnWiring};
 use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
 use crate::model::ConstraintKinematics;
 use crate::plant::ConstrainedPlant;
@@ -82,4 +82,8 @@ pub fn control_law(config: &Config) -> FiveBarLaw {
         nn_wiring(config),
         compensator(config),
     )
+    .with_guards(Guards {
+        max_position_error_m: c.max_position_error_m,
+        min_jacobian_det: c.min_jacobian_det,
+    })
 }

@@ -117,10 +117,48 @@ pub fn invert<const N: usize>(a: &SMatrix<f64, N, N>) -> Option<SMatrix<f64, N, 
     inv.iter().all(|x| x.is_finite()).then_some(inv)
 }
 
+/// Determinant of a small square matrix by Gaussian elimination with
+/// partial pivoting (no nalgebra `DimMin` bounds). Real-time safe.
+pub fn determinant<const N: usize>(a: &SMatrix<f64, N, N>) -> f64 {
+    let mut m = *a;
+    let mut det = 1.0;
+    for col in 0..N {
+        let mut pivot = col;
+        for row in col + 1..N {
+            if m[(row, col)].abs() > m[(pivot, col)].abs() {
+                pivot = row;
+            }
+        }
+        let p = m[(pivot, col)];
+        if p == 0.0 {
+            return 0.0;
+        }
+        if pivot != col {
+            m.swap_rows(pivot, col);
+            det = -det;
+        }
+        det *= p;
+        for row in col + 1..N {
+            let factor = m[(row, col)] / p;
+            for j in col..N {
+                m[(row, j)] -= factor * m[(col, j)];
+            }
+        }
+    }
+    det
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use nalgebra::Matrix3;
+
+    #[test]
+    fn determinant_matches_nalgebra() {
+        let a = Matrix3::new(0.0, 2.0, 1.0, 1.0, 0.0, 3.0, 4.0, 1.0, 0.0);
+        assert!((determinant(&a) - a.determinant()).abs() < 1e-12);
+        assert_eq!(determinant(&Matrix3::<f64>::zeros()), 0.0);
+    }
 
     #[test]
     fn invert_matches_nalgebra_on_a_pivoting_case() {

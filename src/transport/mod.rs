@@ -265,6 +265,7 @@ pub struct ControllerPorts {
     telemetry: Publisher<Svc, Telemetry, ()>,
     command_ready: Notifier<Svc>,
     state_ready: Listener<Svc>,
+    instance: String,
     node: Node<Svc>,
 }
 
@@ -296,8 +297,14 @@ impl ControllerPorts {
             telemetry,
             command_ready,
             state_ready,
+            instance: instance.to_owned(),
             node,
         })
+    }
+
+    /// The instance these ports serve.
+    pub fn instance(&self) -> &str {
+        &self.instance
     }
 
     /// The next received joint state, oldest first, if any.
