@@ -271,12 +271,13 @@ where
         meas: &Measurement<N, M>,
         desired: &Desired<P, M>,
     ) -> Result<ControlOutput<N, M, P>, ControlFault> {
-        let finite = meas
-            .q
-            .iter()
-            .chain(meas.dq.iter())
-            .chain(meas.lambda.iter())
-            .all(|x| x.is_finite());
+        let finite = meas.t_s.is_finite()
+            && meas
+                .q
+                .iter()
+                .chain(meas.dq.iter())
+                .chain(meas.lambda.iter())
+                .all(|x| x.is_finite());
         if !finite {
             return Err(ControlFault::NonFiniteMeasurement { t_s: meas.t_s });
         }

@@ -19,14 +19,13 @@
 //! `controller.log_interval_s` of wall time.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
 use crate::control_law::{ControlFault, Measurement};
-use crate::rt::clock::{monotonic_ns, Clock, MonotonicClock};
+use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
 use crate::rt::deadline::{DeadlineSchedule, Staleness};
 use crate::rt::stats::{CycleHistograms, CycleTiming};
 use crate::setup::FiveBarLaw;
@@ -145,6 +144,8 @@ pub struct ControllerCounters {
     pub skipped_periods: u64,
     /// Times the plant was declared lost.
     pub plant_lost_events: u64,
+    /// Own commands the plant reported refused (`COMMAND_REJECTED`).
+    pub commands_refused: u64,
 }
 
 /// Why the controller stopped on its own.
@@ -378,10 +379,21 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                     waited as f64 / 1e9
                 )));
             }
-            if waited < SPIN_NS {
-                std::hint::spin_loop();
-            } else {
-                self.ports.wait_for_state(Duration::from_millis(1))?;
+            // Poll (spinning first, then in short sleeps) for up to 1 ms,
+            // then look again at the stop flag and the timeout.
+            let spin = SPIN_NS.saturating_sub(waited);
+            let mut failure = None;
+            poll_until(spin, monotonic_ns() + 1_000_000, || {
+                match self.ports.has_state() {
+                    Ok(ready) => ready,
+                    Err(e) => {
+                        failure = Some(e);
+                        true
+                    }
+                }
+            });
+            if let Some(e) = failure {
+                return Err(e.into());
             }
         }
     }
@@ -584,6 +596,12 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         let lateness_ns = lateness.unwrap_or(0);
         let read_ns = monotonic_ns();
         self.last_state_sequence = Some(state.sequence);
+        if state.flags & crate::wire::state_flags::COMMAND_REJECTED != 0
+            && state.last_command_sequence == self.command_sequence
+        {
+            // The plant refused the last command and applied its safe torque.
+            self.counters.commands_refused += 1;
+        }
         let age = read_ns.saturating_sub(state.stamp_ns);
         let round_trip = (state.last_command_sequence > self.round_trip_seen)
             .then(|| self.sent.stamp_of(state.last_command_sequence))
@@ -627,7 +645,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         // once the cycle is over. Lockstep cycles have no deadline.
         let missed = lateness.is_some() && lateness_ns + execution > self.settings.budget_ns;
         let mut flags = 0;
-        if self.law.compensator().is_some() {
+        if nn_active {
             flags |= telemetry_flags::NN_ACTIVE;
         }
         if self.law.nn_frozen().is_some() {

@@ -244,6 +244,8 @@ pub struct ControllerSummary {
     pub states_stale: u64,
     /// Times the plant was declared lost.
     pub plant_lost_events: u64,
+    /// Own commands the plant reported refused.
+    pub commands_refused: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -336,6 +338,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         timing: TimingSummary::new(report.timing, &report.counters),
         states_stale: report.counters.states_stale,
         plant_lost_events: report.counters.plant_lost_events,
+        commands_refused: report.counters.commands_refused,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

@@ -16,12 +16,11 @@
 //!   commands stop.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::rt::clock::{monotonic_ns, Clock, MonotonicClock};
+use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
 use crate::setup::FiveBarPlant;
 use crate::transport::{PlantPorts, TransportError};
 use crate::wire::{command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION};
@@ -30,9 +29,9 @@ use crate::wire::{command_flags, state_flags, Checked, JointState, TorqueCommand
 /// often, so that a controller that subscribed late still gets it.
 pub const REPUBLISH_INTERVAL_NS: u64 = 10_000_000;
 
-/// How long a waiting plant spins (polling) before it blocks on the
-/// command event: long enough to catch a lockstep controller's answer
-/// without a wake-up, short enough to leave the CPU to others in real time.
+/// How long a waiting plant spins (polling) before it polls in short
+/// sleeps: long enough to catch a lockstep controller's answer without a
+/// wake-up, short enough to leave the CPU to others in real time.
 pub const SPIN_NS: u64 = 50_000;
 
 /// Who owns the clock.
@@ -178,7 +177,13 @@ pub struct PlantLoop {
     settings: PlantLoopSettings,
     counters: PlantCounters,
     sequence: u64,
+    /// Sequence of the last command applied (or disabled): the staleness
+    /// reference.
     last_applied: u64,
+    /// Highest sequence of a command processed, applied or refused for its
+    /// values (what the state reports as `last_command_sequence`, so that a
+    /// refused command is answered too).
+    last_processed: u64,
     /// Flags of the last sample (watchdog, rejection, saturation).
     flags: u16,
     /// Torque held for free-run, and whether it is the safe torque.
@@ -201,6 +206,7 @@ impl PlantLoop {
             counters: PlantCounters::default(),
             sequence: 0,
             last_applied: 0,
+            last_processed: 0,
             flags: state_flags::IN_CONTACT,
             held: None,
             last_command_ns: monotonic_ns(),
@@ -224,20 +230,23 @@ impl PlantLoop {
         }
     }
 
+    fn watchdog_armed(&self) -> bool {
+        self.settings.watchdog_periods > 0 && self.last_applied > 0 && !self.safe_requested
+    }
+
     /// The watchdog arms with the first command accepted (before it, the
     /// plant is at rest in follow clocking and holds the safe torque in
     /// free-run) and disarms on a disabled command, after which the plant
     /// already applies the safe torque.
     fn watchdog_expired(&self, now_ns: u64) -> bool {
         let periods = u64::from(self.settings.watchdog_periods);
-        periods > 0
-            && self.last_applied > 0
-            && !self.safe_requested
+        self.watchdog_armed()
             && now_ns.saturating_sub(self.last_command_ns) > periods * self.settings.period_ns
     }
 
     fn run_follow(&mut self, stop: &AtomicBool) -> Result<(), PlantLoopError> {
         let clock = MonotonicClock;
+        let period = self.settings.period_ns;
         let mut last_publish_ns = clock.now_ns();
         let mut next_own_tick_ns = 0;
         while !stop.load(Ordering::Relaxed) {
@@ -258,37 +267,44 @@ impl PlantLoop {
                 if now >= next_own_tick_ns {
                     self.integrate(None)?;
                     last_publish_ns = now;
-                    next_own_tick_ns += self.settings.period_ns;
-                    if next_own_tick_ns < now {
-                        next_own_tick_ns = now + self.settings.period_ns;
+                    next_own_tick_ns += period;
+                    if next_own_tick_ns <= now {
+                        // Missed whole periods are skipped, not caught up.
+                        next_own_tick_ns = now + period - (now - next_own_tick_ns) % period;
                     }
                 }
-                self.ports.wait_for_command(Duration::from_nanos(
-                    next_own_tick_ns.saturating_sub(now).max(1),
-                ))?;
+                self.wait_for_command(0, next_own_tick_ns)?;
                 continue;
             }
             if now.saturating_sub(last_publish_ns) >= REPUBLISH_INTERVAL_NS {
                 self.publish()?;
                 last_publish_ns = now;
             }
-            self.wait_spin_then_block(now)?;
+            // Until a command arrives, the watchdog could trip, or the state
+            // is due for republication, whichever comes first.
+            let watchdog_ns = if self.watchdog_armed() {
+                self.last_command_ns + u64::from(self.settings.watchdog_periods) * period + 1
+            } else {
+                u64::MAX
+            };
+            let until = watchdog_ns.min(last_publish_ns + REPUBLISH_INTERVAL_NS);
+            self.wait_for_command(SPIN_NS, until)?;
         }
         Ok(())
     }
 
-    /// Polls for a command for up to [`SPIN_NS`], then blocks on the command
-    /// event for up to one sample period.
-    fn wait_spin_then_block(&mut self, since_ns: u64) -> Result<(), PlantLoopError> {
-        while monotonic_ns().saturating_sub(since_ns) < SPIN_NS {
-            if self.ports.wait_for_command(Duration::ZERO)? {
-                return Ok(());
+    /// Polls for a command (spinning for `spin_ns`, then in short sleeps)
+    /// until one is there or `deadline_ns` has come.
+    fn wait_for_command(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), PlantLoopError> {
+        let mut failure = None;
+        poll_until(spin_ns, deadline_ns, || match self.ports.has_command() {
+            Ok(ready) => ready,
+            Err(e) => {
+                failure = Some(e);
+                true
             }
-            std::hint::spin_loop();
-        }
-        self.ports
-            .wait_for_command(Duration::from_nanos(self.settings.period_ns))?;
-        Ok(())
+        });
+        failure.map_or(Ok(()), |e| Err(e.into()))
     }
 
     fn run_free<C: Clock>(&mut self, stop: &AtomicBool, clock: &C) -> Result<(), PlantLoopError> {
@@ -325,7 +341,7 @@ impl PlantLoop {
         self.flags |= state_flags::WATCHDOG_TRIPPED;
         tracing::warn!(
             watchdog_periods = self.settings.watchdog_periods,
-            last_command_sequence = self.last_applied,
+            last_command_sequence = self.last_processed,
             "no command within the watchdog time: applying the safe torque"
         );
     }
@@ -345,6 +361,7 @@ impl PlantLoop {
                     self.flags |= state_flags::TORQUE_SATURATED;
                 }
                 self.last_applied = cmd.sequence;
+                self.last_processed = self.last_processed.max(cmd.sequence);
                 self.last_command_ns = now_ns;
                 self.safe_requested = false;
                 if self.watchdog_tripped {
@@ -360,6 +377,7 @@ impl PlantLoop {
             Verdict::Disabled => {
                 c.commands_disabled += 1;
                 self.last_applied = cmd.sequence;
+                self.last_processed = self.last_processed.max(cmd.sequence);
                 self.last_command_ns = now_ns;
                 self.safe_requested = true;
                 return None;
@@ -368,6 +386,9 @@ impl PlantLoop {
             Verdict::RejectStale => c.commands_rejected_stale += 1,
             Verdict::RejectNonFinite => c.commands_rejected_nonfinite += 1,
             Verdict::RejectLimit => c.commands_rejected_limit += 1,
+        }
+        if matches!(verdict, Verdict::RejectNonFinite | Verdict::RejectLimit) {
+            self.last_processed = self.last_processed.max(cmd.sequence);
         }
         self.flags |= state_flags::COMMAND_REJECTED;
         None
@@ -408,7 +429,7 @@ impl PlantLoop {
             layout_version: LAYOUT_VERSION,
             flags: self.flags,
             sequence: self.sequence,
-            last_command_sequence: self.last_applied,
+            last_command_sequence: self.last_processed,
             stamp_ns: monotonic_ns(),
             time_s: s.t_s,
             q_rad: [s.q[0], s.q[1]],

@@ -96,14 +96,12 @@ pub mod command_flags {
 
 /// Bits of [`Telemetry::flags`].
 pub mod telemetry_flags {
-    /// The NN is in the loop.
+    /// The NN is in the loop and not frozen.
     pub const NN_ACTIVE: u16 = 1 << 0;
     /// The NN has frozen (non-finite weights or norm bound).
     pub const NN_FROZEN: u16 = 1 << 1;
     /// This cycle missed its deadline.
     pub const DEADLINE_MISSED: u16 = 1 << 2;
-    /// The controller is in its safe state (commands the safe torque).
-    pub const SAFE_STATE: u16 = 1 << 3;
 }
 
 /// Joint state, plant to controller: service `nncomp/<instance>/joint_state`,
@@ -120,7 +118,9 @@ pub struct JointState {
     pub flags: u16,
     /// Counts published states from 0; advances by one per integrated sample.
     pub sequence: u64,
-    /// `sequence` of the last command applied (0 before the first).
+    /// Highest `sequence` of the commands processed: applied, disabled, or
+    /// refused for their values (then `COMMAND_REJECTED` is set); 0 before
+    /// the first. Stale and wrong-layout commands do not count.
     pub last_command_sequence: u64,
     /// `CLOCK_MONOTONIC` at publication, in ns.
     pub stamp_ns: u64,
@@ -155,7 +155,9 @@ pub struct TorqueCommand {
     pub layout_version: u16,
     /// [`command_flags`].
     pub flags: u16,
-    /// Counts commands from 1; strictly increasing.
+    /// Strictly increasing. The controller starts it at its own
+    /// `CLOCK_MONOTONIC` in ns, so that a restarted controller continues
+    /// above its predecessor; any start above 0 is valid.
     pub sequence: u64,
     /// `sequence` of the joint state this command was computed from.
     pub state_sequence: u64,

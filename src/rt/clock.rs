@@ -53,3 +53,30 @@ impl Clock for MonotonicClock {
         }
     }
 }
+
+/// How often a waiting loop looks again after its initial spin, ns.
+pub const POLL_INTERVAL_NS: u64 = 100_000;
+
+/// Waits for `ready()` to return true: polls for `spin_ns`, then sleeps
+/// [`POLL_INTERVAL_NS`] at a time on `CLOCK_MONOTONIC` and polls again,
+/// until `deadline_ns`. Returns whether `ready()` became true. A bounded
+/// spin, so it is safe under SCHED_FIFO; the sleep granularity is the
+/// machine's wake-up latency (tens of us), unlike iceoryx2's timed waits.
+pub fn poll_until(spin_ns: u64, deadline_ns: u64, mut ready: impl FnMut() -> bool) -> bool {
+    let clock = MonotonicClock;
+    let start = clock.now_ns();
+    loop {
+        if ready() {
+            return true;
+        }
+        let now = clock.now_ns();
+        if now >= deadline_ns {
+            return false;
+        }
+        if now.saturating_sub(start) < spin_ns {
+            std::hint::spin_loop();
+        } else {
+            clock.sleep_until_ns((now + POLL_INTERVAL_NS).min(deadline_ns));
+        }
+    }
+}

@@ -20,7 +20,7 @@
 use std::time::Duration;
 
 use iceoryx2::node::{NodeState, NodeView};
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -48,6 +48,9 @@ pub const TELEMETRY_BUFFER: usize = 1000;
 pub const MAX_COMMAND_PUBLISHERS: usize = 4;
 /// Publishers allowed on the joint-state service.
 pub const MAX_STATE_PUBLISHERS: usize = 2;
+/// Publishers allowed on the telemetry service: the controller and a
+/// restarted one.
+pub const MAX_TELEMETRY_PUBLISHERS: usize = 2;
 /// Subscribers allowed on each service (monitors included).
 pub const MAX_SUBSCRIBERS: usize = 16;
 
@@ -71,6 +74,9 @@ pub enum TransportError {
     /// Notifying or waiting on an event failed.
     #[error("iceoryx2 event failed")]
     Event,
+    /// Checking a subscriber's connections failed.
+    #[error("iceoryx2 connection failed: {0:?}")]
+    Connection(iceoryx2::port::update_connections::ConnectionFailure),
 }
 
 fn setup<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> TransportError {
@@ -137,7 +143,7 @@ fn telemetry_service(
 ) -> Result<TelemetryService, TransportError> {
     node.service_builder(&service_name(&names.telemetry)?)
         .publish_subscribe::<Telemetry>()
-        .max_publishers(MAX_STATE_PUBLISHERS)
+        .max_publishers(MAX_TELEMETRY_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
         .subscriber_max_buffer_size(TELEMETRY_BUFFER)
         .history_size(0)
@@ -178,14 +184,24 @@ fn state_ready_name(instance: &str) -> String {
 }
 
 /// Drains `listener` without blocking, or waits up to `timeout` for one
-/// notification. Returns whether anything arrived.
+/// notification. Returns whether anything arrived. A wait interrupted by a
+/// signal is "nothing arrived": the caller's loop then sees its stop flag.
+///
+/// iceoryx2 0.10's timed waits are coarse on these machines (a 1 ms wait
+/// took 4-12 ms, and one under 1 us blocked until the next notification),
+/// so the daemons' loops use [`Duration::ZERO`] polls plus
+/// `clock_nanosleep` for their timing, never this timeout.
 fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> Result<bool, TransportError> {
     let n = if timeout.is_zero() {
         listener.try_wait(|_| {})
     } else {
-        listener.timed_wait(|_| {}, timeout)
+        listener.timed_wait(|_| {}, timeout.max(Duration::from_micros(1)))
     };
-    n.map(|n| n > 0).map_err(|_| TransportError::Event)
+    match n {
+        Ok(n) => Ok(n > 0),
+        Err(ListenerWaitError::InterruptSignal) => Ok(false),
+        Err(_) => Err(TransportError::Event),
+    }
 }
 
 /// The plant's side: publishes joint states, receives commands.
@@ -249,6 +265,13 @@ impl PlantPorts {
     /// Waits up to `timeout` for a controller's wake-up (zero: only drains).
     pub fn wait_for_command(&self, timeout: Duration) -> Result<bool, TransportError> {
         wait_event(&self.command_ready, timeout)
+    }
+
+    /// Whether a command is waiting, without taking it (non-blocking).
+    pub fn has_command(&self) -> Result<bool, TransportError> {
+        self.commands
+            .has_samples()
+            .map_err(TransportError::Connection)
     }
 
     /// The iceoryx2 node of this role.
@@ -339,6 +362,13 @@ impl ControllerPorts {
     /// Waits up to `timeout` for a plant's wake-up (zero: only drains).
     pub fn wait_for_state(&self, timeout: Duration) -> Result<bool, TransportError> {
         wait_event(&self.state_ready, timeout)
+    }
+
+    /// Whether a joint state is waiting, without taking it (non-blocking).
+    pub fn has_state(&self) -> Result<bool, TransportError> {
+        self.states
+            .has_samples()
+            .map_err(TransportError::Connection)
     }
 
     /// The iceoryx2 node of this role.
