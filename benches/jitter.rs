@@ -56,7 +56,13 @@ fn controller(seconds: u64) -> (Percentiles, Percentiles, u64) {
     )
     .expect("config");
     let out = Command::new(env!("CARGO_BIN_EXE_nncomp"))
-        .args(["run", "--realtime", "--json", "--duration", &seconds.to_string()])
+        .args([
+            "run",
+            "--realtime",
+            "--json",
+            "--duration",
+            &seconds.to_string(),
+        ])
         .arg("--config")
         .arg(&config)
         .output()
@@ -64,7 +70,11 @@ fn controller(seconds: u64) -> (Percentiles, Percentiles, u64) {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("run JSON");
     let t = &v["timing"];
     let p = |key: &str| serde_json::from_value::<Percentiles>(t[key].clone()).expect("percentiles");
-    (p("wake_lateness_us"), p("execution_us"), t["deadline_misses"].as_u64().unwrap_or(0))
+    (
+        p("wake_lateness_us"),
+        p("execution_us"),
+        t["deadline_misses"].as_u64().unwrap_or(0),
+    )
 }
 
 fn cyclictest(seconds: u64) -> Option<String> {
@@ -77,18 +87,29 @@ fn cyclictest(seconds: u64) -> Option<String> {
 }
 
 fn row(name: &str, p: &Percentiles) {
-    println!("  {name:<26} {:>8.1} {:>8.1} {:>8.1} {:>9.1}", p.p50, p.p99, p.p999, p.max);
+    println!(
+        "  {name:<26} {:>8.1} {:>8.1} {:>8.1} {:>9.1}",
+        p.p50, p.p99, p.p999, p.max
+    );
 }
 
 fn main() {
-    let seconds: u64 = std::env::var("JITTER_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(20);
+    let seconds: u64 = std::env::var("JITTER_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
     // Interleaved, twice each, so that a noisy minute hits both.
     let s1 = plain_sleeper(seconds);
     let (c1, e1, m1) = controller(seconds);
     let s2 = plain_sleeper(seconds);
     let (c2, e2, m2) = controller(seconds);
-    println!("wake-up lateness, us ({seconds} s each, FIFO 80, mlockall, CPU 1, cpu_dma_latency 0):");
-    println!("  {:<26} {:>8} {:>8} {:>8} {:>9}", "", "p50", "p99", "p99.9", "max");
+    println!(
+        "wake-up lateness, us ({seconds} s each, FIFO 80, mlockall, CPU 1, cpu_dma_latency 0):"
+    );
+    println!(
+        "  {:<26} {:>8} {:>8} {:>8} {:>9}",
+        "", "p50", "p99", "p99.9", "max"
+    );
     row("plain sleeper, run 1", &s1);
     row("controller loop, run 1", &c1);
     row("plain sleeper, run 2", &s2);

@@ -169,9 +169,19 @@ fn window_outside_the_run_is_refused() {
 fn a_diverging_run_stops_with_a_clear_message() {
     // The literal preset drifts off the trajectory; at 0.5 m the divergence
     // guard stops it (docs/SAFETY.md) instead of running into a singularity.
-    let out = nncomp(&["sim", "--preset", "paper-case1", "--duration", "60", "--json"]);
+    let out = nncomp(&[
+        "sim",
+        "--preset",
+        "paper-case1",
+        "--duration",
+        "60",
+        "--json",
+    ]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("diverged") && err.contains("0.5 m"), "{err}");
-    assert!(out.stdout.is_empty(), "no summary is printed for a failed run");
+    assert!(
+        out.stdout.is_empty(),
+        "no summary is printed for a failed run"
+    );
 }
