@@ -10,8 +10,12 @@ There is no physics. The joints stay at q = (1.7174, 3.0663) rad (about the
 default start on the wall) with dq = 0 and a contact force of 0 N. The
 clocking is the contract's "follow" clocking: every command received gives
 exactly one new state, `sequence` + 1, `time_s` = `sequence` * 0.001, and
-`last_command_sequence` = the sequence of the last command accepted. While
-no command arrives, the last state is republished every 10 ms.
+`last_command_sequence` = the highest sequence of the commands processed
+(applied, disabled, or refused for their values, i.e. non-finite or over the
+limit, which sets COMMAND_REJECTED), so that every such command is answered;
+stale and wrong-layout commands leave it unchanged. Staleness is judged
+against the last command applied or disabled. While no command arrives, the
+last state is republished every 10 ms.
 
 Each command goes through the contract's checks in the contract's order
 (layout, staleness, ENABLE, finiteness, limit). The torque itself is not
@@ -219,7 +223,7 @@ def monotonic_ns():
 
 
 # ---------------------------------------------------------------------------
-# iceoryx2 ports, with exactly the settings of src/transport.rs
+# iceoryx2 ports, with exactly the settings of src/transport/mod.rs
 # ---------------------------------------------------------------------------
 
 
@@ -283,7 +287,13 @@ class Bridge:
         self.ports = ports
         self.torque_limit_nm = torque_limit_nm
         self.sequence = 0  # of the last state published
-        self.last_accepted = 0  # sequence of the last command accepted
+        # Sequence of the last command applied or disabled: the staleness
+        # reference.
+        self.last_applied = 0
+        # Highest sequence of a command processed (applied, disabled, or
+        # refused for its values): what the state reports as
+        # last_command_sequence, so that a refused command is answered too.
+        self.last_processed = 0
         self.flags = STATE_IN_CONTACT
         self.counts = {
             "commands_received": 0,
@@ -306,7 +316,7 @@ class Bridge:
         state.layout_version = LAYOUT_VERSION
         state.flags = self.flags
         state.sequence = self.sequence
-        state.last_command_sequence = self.last_accepted
+        state.last_command_sequence = self.last_processed
         state.stamp_ns = monotonic_ns()
         state.time_s = self.sequence * SAMPLE_PERIOD_S
         state.q_rad[0], state.q_rad[1] = Q_RAD
@@ -322,7 +332,7 @@ class Bridge:
         """The contract's order: layout, staleness, ENABLE, finiteness, limit."""
         if cmd.magic != TORQUE_COMMAND_MAGIC or cmd.layout_version != LAYOUT_VERSION:
             return "rejected_version"
-        if cmd.sequence <= self.last_accepted:
+        if cmd.sequence <= self.last_applied:
             return "rejected_stale"
         if not cmd.flags & COMMAND_ENABLE:
             return "disabled"
@@ -349,12 +359,16 @@ class Bridge:
             print(f"python_bridge: command {cmd.sequence} disabled: safe torque",
                   file=sys.stderr, flush=True)
         if verdict in ("applied", "disabled"):
-            # Accepted: a real plant applies cmd.torque_nm ("applied") or its
-            # safe torque ("disabled") for one sample period here.
-            self.last_accepted = cmd.sequence
+            # A real plant applies cmd.torque_nm ("applied") or its safe
+            # torque ("disabled") for one sample period here.
+            self.last_applied = cmd.sequence
         else:
             # Refused: the safe torque for this sample; the state says so.
             self.flags |= STATE_COMMAND_REJECTED
+        if verdict in ("applied", "disabled", "rejected_nonfinite", "rejected_limit"):
+            # Processed: the next state answers it (last_command_sequence).
+            # A stale or foreign-layout command is not answered.
+            self.last_processed = max(self.last_processed, cmd.sequence)
         # Follow clocking: one new state per command received, whatever the
         # verdict.
         self.sequence += 1

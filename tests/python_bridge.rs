@@ -227,11 +227,11 @@ fn count(summary: &Value, key: &str) -> u64 {
 /// Starts the bridge, waits until it has published its first state (a
 /// lockstep controller gives up on its first state after
 /// `lockstep_timeout_s`, and starting Python can be slow on a busy machine),
-/// then runs the controller to its end and checks its summary.
+/// then runs the controller to its end, checks its summary and returns it.
 fn run_controller_against_bridge(
     instance: &str,
     bridge_args: &[&str],
-) -> (Guard, Receiver<String>, Vec<String>) {
+) -> (Guard, Receiver<String>, Vec<String>, Value) {
     let (bridge, bridge_err) = bridge(instance, bridge_args);
     let mut bridge_log = Vec::new();
     assert!(
@@ -258,7 +258,7 @@ fn run_controller_against_bridge(
     assert_eq!(count(&summary, "cycles"), CYCLES, "summary {summary}");
     assert_eq!(count(&summary, "states_stale"), 0, "summary {summary}");
     assert_eq!(count(&summary, "plant_lost_events"), 0, "summary {summary}");
-    (bridge, bridge_err, bridge_log)
+    (bridge, bridge_err, bridge_log, summary)
 }
 
 /// Checks the numbering: a controller's commands are one apart, starting
@@ -281,7 +281,7 @@ fn python_bridge_answers_every_lockstep_command() {
         return;
     }
     let id = instance("n200");
-    let (mut bridge, bridge_err, mut bridge_log) =
+    let (mut bridge, bridge_err, mut bridge_log, summary) =
         run_controller_against_bridge(&id, &["--commands", "200"]);
     let (status, stdout) = bridge.finish(GENEROUS);
     let log = drain(&bridge_err, &mut bridge_log);
@@ -294,6 +294,43 @@ fn python_bridge_answers_every_lockstep_command() {
     assert_eq!(count(&counts, "commands_valid"), CYCLES, "{counts}");
     assert_eq!(count(&counts, "commands_applied"), CYCLES, "{counts}");
     assert_eq!(count(&counts, "commands_disabled"), 0, "{counts}");
+    assert_consecutive(&counts, CYCLES);
+    assert_eq!(count(&summary, "commands_refused"), 0, "summary {summary}");
+}
+
+/// A command refused for its values is answered too (its sequence becomes
+/// the state's `last_command_sequence`, with COMMAND_REJECTED set), so a
+/// lockstep controller goes on instead of losing the plant. With the joints
+/// frozen, the controller's torque passes 50 N m after about 120 commands;
+/// from then on the bridge refuses them. The controller counts every refusal
+/// whose answer it read: all but possibly the last command's, whose answer
+/// comes after its last cycle.
+#[test]
+fn python_bridge_answers_refused_commands() {
+    let test = "python_bridge_answers_refused_commands";
+    if !python_ready(test) {
+        return;
+    }
+    let id = instance("limit");
+    let (mut bridge, bridge_err, mut bridge_log, summary) =
+        run_controller_against_bridge(&id, &["--commands", "200", "--torque-limit", "50"]);
+    let (status, stdout) = bridge.finish(GENEROUS);
+    let log = drain(&bridge_err, &mut bridge_log);
+    let counts = last_json(&stdout, "python_bridge.py", &log);
+    assert!(
+        status.success(),
+        "python_bridge.py {status}\nstderr:\n{log}"
+    );
+    let applied = count(&counts, "commands_applied");
+    let refused = count(&counts, "commands_rejected_limit");
+    assert_eq!(count(&counts, "commands_received"), CYCLES, "{counts}");
+    assert_eq!(applied + refused, CYCLES, "{counts}");
+    assert!(applied > 0 && refused > 0, "{counts}");
+    let seen = count(&summary, "commands_refused");
+    assert!(
+        seen == refused || seen + 1 == refused,
+        "controller counted {seen} refusals, the bridge made {refused}; summary {summary}"
+    );
     assert_consecutive(&counts, CYCLES);
 }
 
@@ -308,7 +345,7 @@ fn python_bridge_gets_the_final_disabled_command_and_stops_on_sigterm() {
         return;
     }
     let id = instance("term");
-    let (mut bridge, bridge_err, mut bridge_log) = run_controller_against_bridge(&id, &[]);
+    let (mut bridge, bridge_err, mut bridge_log, _) = run_controller_against_bridge(&id, &[]);
     assert!(
         wait_for_line(&bridge_err, " disabled: safe torque", &mut bridge_log),
         "the bridge never reported the final disabled command; stderr:\n{}",
