@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::control_law::{ControlFault, Measurement};
 use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
-use crate::rt::deadline::{DeadlineSchedule, Staleness};
+use crate::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness};
 use crate::rt::stats::{CycleHistograms, CycleTiming};
 use crate::setup::FiveBarLaw;
 use crate::sim::{SimRun, Tracker};
@@ -35,7 +35,7 @@ use crate::wire::{
     command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
 };
 
-/// How long a waiting controller polls before it blocks on the state event.
+/// How long a waiting controller spins before it polls in short sleeps.
 pub const SPIN_NS: u64 = 50_000;
 
 /// What the controller does when the plant is lost.
@@ -212,6 +212,8 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     sent: SentStamps,
     /// Deadline accounting; `None` until the first state arrived.
     schedule: Option<DeadlineSchedule>,
+    /// Counts of the schedules before the current one (a plant came back).
+    counted_before: DeadlineCounts,
     previous_release_ns: Option<u64>,
     pending: Option<JointState>,
     last_state_sequence: Option<u64>,
@@ -266,6 +268,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             window: CycleHistograms::default(),
             sent: SentStamps::default(),
             schedule: None,
+            counted_before: DeadlineCounts::default(),
             previous_release_ns: None,
             pending: None,
             last_state_sequence: None,
@@ -429,8 +432,14 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             // Wait (without a deadline) for the plant's first state, then
             // start the clock from there.
             let since = self.clock.now_ns();
-            let Some(first) = self.wait_for_answer(since, stop)? else {
-                return Ok(());
+            let first = match self.wait_for_answer(since, stop) {
+                Ok(Some(state)) => state,
+                Ok(None) => return Ok(()),
+                Err(ControllerError::PlantLost(why)) => match self.plant_lost(why, stop)? {
+                    Some(state) => state,
+                    None => return Ok(()),
+                },
+                Err(e) => return Err(e),
             };
             self.pending = Some(first);
             let s = &self.settings;
@@ -474,15 +483,22 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                 self.note_miss(lateness, execution);
             }
             let counts = schedule.counts();
-            self.counters.states_stale = counts.stale;
-            self.counters.skipped_periods = counts.skipped_periods;
+            self.counters.states_stale = self.counted_before.stale + counts.stale;
+            self.counters.skipped_periods =
+                self.counted_before.skipped_periods + counts.skipped_periods;
             self.schedule = Some(schedule);
             if let Some(n) = lost {
                 self.counters.plant_lost_events += 1;
                 let why = format!("no new joint state for {n} cycles");
                 match self.plant_lost(why, stop)? {
                     Some(state) => {
-                        // Start the clock again from the plant's return.
+                        // Start the clock again from the plant's return; the
+                        // counts of the old schedule carry over.
+                        self.counted_before = DeadlineCounts {
+                            stale: self.counters.states_stale,
+                            skipped_periods: self.counters.skipped_periods,
+                            ..DeadlineCounts::default()
+                        };
                         self.pending = Some(state);
                         let s = &self.settings;
                         self.schedule = Some(DeadlineSchedule::new(
