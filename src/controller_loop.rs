@@ -35,7 +35,7 @@ use crate::wire::{
     command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
 };
 
-/// How long a waiting controller spins before it polls in short sleeps.
+/// How long a waiting controller spins before it blocks on the state event.
 pub const SPIN_NS: u64 = 50_000;
 
 /// What the controller does when the plant is lost.
@@ -382,11 +382,12 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                     waited as f64 / 1e9
                 )));
             }
-            // Poll (spinning first, then in short sleeps) for up to 1 ms,
-            // then look again at the stop flag and the timeout.
+            // Spin first; then block on the plant's `state_ready` event (it
+            // wakes at once on a publication) for up to 1 ms, and look again
+            // at the stop flag and the timeout.
             let spin = SPIN_NS.saturating_sub(waited);
             let mut failure = None;
-            poll_until(spin, monotonic_ns() + 1_000_000, || {
+            let ready = poll_until(spin, monotonic_ns() + spin, || {
                 match self.ports.has_state() {
                     Ok(ready) => ready,
                     Err(e) => {
@@ -397,6 +398,10 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             });
             if let Some(e) = failure {
                 return Err(e.into());
+            }
+            if !ready {
+                self.ports
+                    .wait_for_state(std::time::Duration::from_millis(1))?;
             }
         }
     }

@@ -293,18 +293,34 @@ impl PlantLoop {
         Ok(())
     }
 
-    /// Polls for a command (spinning for `spin_ns`, then in short sleeps)
-    /// until one is there or `deadline_ns` has come.
+    /// Waits for a command until `deadline_ns`: spins for `spin_ns`; then,
+    /// while the watchdog is armed, polls in short `clock_nanosleep` steps
+    /// (its deadline must hold to a fraction of a period, and iceoryx2's
+    /// timed waits are coarse); otherwise blocks on the controller's
+    /// `command_ready` event, which wakes it as soon as a command is sent.
     fn wait_for_command(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), PlantLoopError> {
         let mut failure = None;
-        poll_until(spin_ns, deadline_ns, || match self.ports.has_command() {
+        let mut ready = || match self.ports.has_command() {
             Ok(ready) => ready,
             Err(e) => {
                 failure = Some(e);
                 true
             }
-        });
-        failure.map_or(Ok(()), |e| Err(e.into()))
+        };
+        let spin_until = monotonic_ns().saturating_add(spin_ns).min(deadline_ns);
+        if poll_until(spin_ns, spin_until, &mut ready) {
+            return failure.map_or(Ok(()), |e| Err(e.into()));
+        }
+        if self.watchdog_armed() {
+            poll_until(0, deadline_ns, &mut ready);
+            return failure.map_or(Ok(()), |e| Err(e.into()));
+        }
+        let left = deadline_ns.saturating_sub(monotonic_ns());
+        self.ports
+            .wait_for_command(std::time::Duration::from_nanos(
+                left.clamp(1_000, 10_000_000),
+            ))?;
+        Ok(())
     }
 
     fn run_free<C: Clock>(&mut self, stop: &AtomicBool, clock: &C) -> Result<(), PlantLoopError> {
