@@ -56,6 +56,14 @@ pub enum ConfigError {
         /// The parser's message, with the offending line.
         message: String,
     },
+    /// The error window does not fall inside the run.
+    #[error("`--from` = {from} must be in [0, duration = {duration})")]
+    Window {
+        /// Window start, s.
+        from: f64,
+        /// Run duration, s.
+        duration: f64,
+    },
     /// A value is out of its range.
     #[error("invalid config: `{key}` = {value} {expected}")]
     OutOfRange {
@@ -298,6 +306,35 @@ impl Config {
                     message: e.to_string(),
                 })?;
         config.validate()?;
+        Ok(config)
+    }
+
+    /// The configuration of one experiment run from the command line:
+    /// preset `name` with `overlay` on top, then the command-line overrides
+    /// (`--duration`, `--no-nn`), validated together with the error window
+    /// start `window_from_s`. `nncomp sim`, `nncomp run` and
+    /// `nncomp-controller` all load through here.
+    pub fn experiment(
+        name: &str,
+        overlay: Option<&Path>,
+        duration_s: Option<f64>,
+        no_nn: bool,
+        window_from_s: f64,
+    ) -> Result<Self, ConfigError> {
+        let mut config = Self::layered(name, overlay)?;
+        if let Some(d) = duration_s {
+            config.run.duration_s = d;
+        }
+        if no_nn {
+            config.controller.nn.enabled = false;
+        }
+        config.validate()?;
+        if !(window_from_s >= 0.0 && window_from_s < config.run.duration_s) {
+            return Err(ConfigError::Window {
+                from: window_from_s,
+                duration: config.run.duration_s,
+            });
+        }
         Ok(config)
     }
 

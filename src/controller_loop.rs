@@ -337,20 +337,23 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
 
     fn run_lockstep(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
-            let since = self.clock.now_ns();
-            let state = match self.wait_for_answer(since, stop) {
-                Ok(Some(state)) => state,
-                Ok(None) => return Ok(()),
-                Err(ControllerError::PlantLost(why)) => match self.plant_lost(why, stop)? {
-                    Some(state) => state,
-                    None => return Ok(()),
-                },
-                Err(e) => return Err(e),
+            let Some(state) = self.answer_or_lost(stop)? else {
+                return Ok(());
             };
             let start = self.clock.now_ns();
             self.cycle(&state, start, None)?;
         }
         Ok(())
+    }
+
+    /// [`Self::wait_for_answer`], and when the plant is lost meanwhile, what
+    /// the `on_plant_lost` policy makes of it; `None` when stopped.
+    fn answer_or_lost(&mut self, stop: &AtomicBool) -> Result<Option<JointState>, ControllerError> {
+        let since = self.clock.now_ns();
+        match self.wait_for_answer(since, stop) {
+            Err(ControllerError::PlantLost(why)) => self.plant_lost(why, stop),
+            other => other,
+        }
     }
 
     /// The newest state that answers the last command (any state before the
@@ -436,15 +439,8 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         if self.schedule.is_none() {
             // Wait (without a deadline) for the plant's first state, then
             // start the clock from there.
-            let since = self.clock.now_ns();
-            let first = match self.wait_for_answer(since, stop) {
-                Ok(Some(state)) => state,
-                Ok(None) => return Ok(()),
-                Err(ControllerError::PlantLost(why)) => match self.plant_lost(why, stop)? {
-                    Some(state) => state,
-                    None => return Ok(()),
-                },
-                Err(e) => return Err(e),
+            let Some(first) = self.answer_or_lost(stop)? else {
+                return Ok(());
             };
             self.pending = Some(first);
             let s = &self.settings;

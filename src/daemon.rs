@@ -285,29 +285,17 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Ok(stop) => stop,
         Err(e) => return fail(2, "nncomp-controller", &e),
     };
-    let mut config = match load(&args.common) {
-        Ok(c) => c,
-        Err(e) => return fail(2, "nncomp-controller", &e),
+    let c = &args.common;
+    let config = match Config::experiment(
+        &c.preset,
+        c.config.as_deref(),
+        args.duration,
+        args.no_nn,
+        args.from,
+    ) {
+        Ok(config) => config,
+        Err(e) => return fail(2, "nncomp-controller", &e.to_string()),
     };
-    if let Some(d) = args.duration {
-        config.run.duration_s = d;
-    }
-    if args.no_nn {
-        config.controller.nn.enabled = false;
-    }
-    if let Err(e) = config.validate() {
-        return fail(2, "nncomp-controller", &format!("{e} (from --duration?)"));
-    }
-    if !(args.from >= 0.0 && args.from < config.run.duration_s) {
-        return fail(
-            2,
-            "nncomp-controller",
-            &format!(
-                "`--from` = {} must be in [0, duration = {})",
-                args.from, config.run.duration_s
-            ),
-        );
-    }
     let mode = if args.lockstep {
         Mode::Lockstep
     } else {

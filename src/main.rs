@@ -158,23 +158,14 @@ fn main() -> ExitCode {
 }
 
 fn run_sim(args: &SimArgs) -> Result<(), String> {
-    let mut config =
-        Config::layered(&args.preset, args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(duration) = args.duration {
-        config.run.duration_s = duration;
-    }
-    if args.no_nn {
-        config.controller.nn.enabled = false;
-    }
-    config
-        .validate()
-        .map_err(|e| format!("{e} (from --duration?)"))?;
-    if !(args.from >= 0.0 && args.from < config.run.duration_s) {
-        return Err(format!(
-            "`--from` = {} must be in [0, duration = {})",
-            args.from, config.run.duration_s
-        ));
-    }
+    let config = Config::experiment(
+        &args.preset,
+        args.config.as_deref(),
+        args.duration,
+        args.no_nn,
+        args.from,
+    )
+    .map_err(|e| e.to_string())?;
     let record = args.csv.is_some() || args.plot.is_some();
     let run = sim::simulate(&config, &args.preset, args.from, record).map_err(|e| e.to_string())?;
     if let Some(path) = &args.csv {
@@ -222,20 +213,14 @@ fn plot_both(
 
 fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
-    let mut config =
-        Config::layered(&args.preset, args.config.as_deref()).map_err(|e| e.to_string())?;
-    if let Some(d) = args.duration {
-        config.run.duration_s = d;
-    }
-    config
-        .validate()
-        .map_err(|e| format!("{e} (from --duration?)"))?;
-    if !(args.from >= 0.0 && args.from < config.run.duration_s) {
-        return Err(format!(
-            "`--from` = {} must be in [0, duration = {})",
-            args.from, config.run.duration_s
-        ));
-    }
+    Config::experiment(
+        &args.preset,
+        args.config.as_deref(),
+        args.duration,
+        args.no_nn,
+        args.from,
+    )
+    .map_err(|e| e.to_string())?;
     let stop = signals::install()?;
     let scratch = args.plot.as_ref().map(|dir| {
         let _ = std::fs::create_dir_all(dir);
