@@ -41,33 +41,14 @@ enum Command {
 
 #[derive(Args)]
 struct RunArgs {
-    /// Preset to start from (see `nncomp presets`).
-    #[arg(long, default_value = "tuned-case1")]
-    preset: String,
-    /// TOML file layered over the preset.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Run without the NN compensator.
-    #[arg(long)]
-    no_nn: bool,
+    #[command(flatten)]
+    exp: ExperimentArgs,
     /// No timer: each cycle waits for the plant's answer (as fast as possible).
     #[arg(long, conflicts_with = "realtime")]
     lockstep: bool,
     /// 1 ms absolute deadlines (the default).
     #[arg(long)]
     realtime: bool,
-    /// Simulated duration in s (overrides `run.duration_s`).
-    #[arg(long)]
-    duration: Option<f64>,
-    /// Start of the window the errors are summarised over, in s.
-    #[arg(long, default_value_t = 0.0)]
-    from: f64,
-    /// Print one JSON object instead of the table.
-    #[arg(long)]
-    json: bool,
-    /// Write the time series to this CSV file.
-    #[arg(long)]
-    csv: Option<PathBuf>,
     /// Write the figures (SVG) into this directory; makes a second run with
     /// the NN toggled, in the same mode, for the comparison.
     #[arg(long)]
@@ -103,8 +84,9 @@ struct PlotArgs {
     title: String,
 }
 
+/// What `sim` and `run` share.
 #[derive(Args)]
-struct SimArgs {
+struct ExperimentArgs {
     /// Preset to start from (see `nncomp presets`).
     #[arg(long, default_value = "tuned-case1")]
     preset: String,
@@ -126,6 +108,25 @@ struct SimArgs {
     /// Write the time series to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
+}
+
+impl ExperimentArgs {
+    fn config(&self) -> Result<Config, String> {
+        Config::experiment(
+            &self.preset,
+            self.config.as_deref(),
+            self.duration,
+            self.no_nn,
+            self.from,
+        )
+        .map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Args)]
+struct SimArgs {
+    #[command(flatten)]
+    exp: ExperimentArgs,
     /// Write the figures (SVG) into this directory; runs with and without the NN.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -158,24 +159,18 @@ fn main() -> ExitCode {
 }
 
 fn run_sim(args: &SimArgs) -> Result<(), String> {
-    let config = Config::experiment(
-        &args.preset,
-        args.config.as_deref(),
-        args.duration,
-        args.no_nn,
-        args.from,
-    )
-    .map_err(|e| e.to_string())?;
-    let record = args.csv.is_some() || args.plot.is_some();
-    let run = sim::simulate(&config, &args.preset, args.from, record).map_err(|e| e.to_string())?;
-    if let Some(path) = &args.csv {
+    let config = args.exp.config()?;
+    let record = args.exp.csv.is_some() || args.plot.is_some();
+    let run = sim::simulate(&config, &args.exp.preset, args.exp.from, record)
+        .map_err(|e| e.to_string())?;
+    if let Some(path) = &args.exp.csv {
         report::write_csv(path, &run.samples)
             .map_err(|e| format!("writing {}: {e}", path.display()))?;
     }
     if let Some(dir) = &args.plot {
         plot_both(&config, args, &run, dir)?;
     }
-    if args.json {
+    if args.exp.json {
         println!(
             "{}",
             serde_json::to_string(&run.summary).map_err(|e| e.to_string())?
@@ -197,14 +192,14 @@ fn plot_both(
     let mut other = config.clone();
     other.controller.nn.enabled = !config.controller.nn.enabled;
     let other_run =
-        sim::simulate(&other, &args.preset, args.from, true).map_err(|e| e.to_string())?;
+        sim::simulate(&other, &args.exp.preset, args.exp.from, true).map_err(|e| e.to_string())?;
     let (with_nn, without_nn) = if config.controller.nn.enabled {
         (&run.samples, &other_run.samples)
     } else {
         (&other_run.samples, &run.samples)
     };
-    let paths =
-        report::plot_figures(dir, &args.preset, with_nn, without_nn).map_err(|e| e.to_string())?;
+    let paths = report::plot_figures(dir, &args.exp.preset, with_nn, without_nn)
+        .map_err(|e| e.to_string())?;
     for p in paths {
         eprintln!("wrote {}", p.display());
     }
@@ -213,34 +208,28 @@ fn plot_both(
 
 fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
-    Config::experiment(
-        &args.preset,
-        args.config.as_deref(),
-        args.duration,
-        args.no_nn,
-        args.from,
-    )
-    .map_err(|e| e.to_string())?;
+    args.exp.config()?;
     let stop = signals::install()?;
     let scratch = args.plot.as_ref().map(|dir| {
         let _ = std::fs::create_dir_all(dir);
         (dir.join("run.csv"), dir.join("run-toggled.csv"))
     });
     let request = RunRequest {
-        preset: args.preset.clone(),
-        config: args.config.clone(),
-        no_nn: args.no_nn,
+        preset: args.exp.preset.clone(),
+        config: args.exp.config.clone(),
+        no_nn: args.exp.no_nn,
         lockstep: args.lockstep,
-        duration: args.duration,
-        from: args.from,
+        duration: args.exp.duration,
+        from: args.exp.from,
         csv: args
+            .exp
             .csv
             .clone()
             .or_else(|| scratch.as_ref().map(|s| s.0.clone())),
         instance: None,
     };
     let outcome = launcher::run(&request, &stop)?;
-    if args.json {
+    if args.exp.json {
         println!("{}", outcome.summary);
     } else {
         print!("{}", report::run_table(&outcome.summary));
@@ -250,7 +239,7 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
     }
     if let (Some(dir), Some((first, second))) = (&args.plot, &scratch) {
         let toggled = RunRequest {
-            no_nn: !args.no_nn,
+            no_nn: !args.exp.no_nn,
             csv: Some(second.clone()),
             ..request
         };
@@ -259,12 +248,12 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
             return Err(format!("comparison run: {}", other.failures.join("; ")));
         }
         let first_csv = request.csv.as_ref().unwrap_or(first);
-        let (with_nn, without_nn) = if args.no_nn {
+        let (with_nn, without_nn) = if args.exp.no_nn {
             (second, first_csv)
         } else {
             (first_csv, second)
         };
-        draw(dir, &args.preset, with_nn, Some(without_nn))?;
+        draw(dir, &args.exp.preset, with_nn, Some(without_nn))?;
     }
     Ok(())
 }
