@@ -379,11 +379,16 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                 if !self.awaiting_first_state {
                     self.counters.plant_lost_events += 1;
                 }
-                return Err(ControllerError::PlantLost(format!(
-                    "no answer to command {} within {:.1} s",
-                    self.command_sequence,
-                    waited as f64 / 1e9
-                )));
+                let why = if self.awaiting_first_state {
+                    format!("no joint state within {:.1} s", waited as f64 / 1e9)
+                } else {
+                    format!(
+                        "no answer to command {} within {:.1} s",
+                        self.command_sequence,
+                        waited as f64 / 1e9
+                    )
+                };
+                return Err(ControllerError::PlantLost(why));
             }
             // Spin first; then block on the plant's `state_ready` event (it
             // wakes at once on a publication) for up to 1 ms, and look again

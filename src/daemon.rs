@@ -123,6 +123,7 @@ pub fn init_logging(format: LogFormat) {
 }
 
 fn load(common: &CommonArgs) -> Result<Config, String> {
+    crate::wire::service_names(&common.instance)?;
     Config::layered(&common.preset, common.config.as_deref()).map_err(|e| e.to_string())
 }
 
@@ -246,6 +247,8 @@ pub struct ControllerSummary {
     pub plant_lost_events: u64,
     /// Own commands the plant reported refused.
     pub commands_refused: u64,
+    /// Joint states ignored for a wrong magic or layout version.
+    pub states_rejected_version: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -286,6 +289,9 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Err(e) => return fail(2, "nncomp-controller", &e),
     };
     let c = &args.common;
+    if let Err(e) = crate::wire::service_names(&c.instance) {
+        return fail(2, "nncomp-controller", &e);
+    }
     let config = match Config::experiment(
         &c.preset,
         c.config.as_deref(),
@@ -327,6 +333,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         states_stale: report.counters.states_stale,
         plant_lost_events: report.counters.plant_lost_events,
         commands_refused: report.counters.commands_refused,
+        states_rejected_version: report.counters.states_rejected_version,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

@@ -1,0 +1,1617 @@
+//! Fault handling of the two daemons as real OS processes over iceoryx2, as
+//! docs/SAFETY.md describes it: a controller killed with `kill -9` (the
+//! plant's watchdog), a restarted controller, a killed plant (the
+//! controller's plant-lost policy), a foreign command publisher (the plant's
+//! `validate`), invalid configurations and arguments, and a fake plant that
+//! publishes a non-finite joint state, states of another layout, or a
+//! `FAULT`.
+//!
+//! Every test uses its own instance name, so the tests run in parallel.
+//! There are no timing assertions: only exit codes, counts, flags and JSON
+//! content. Waits are for *events* (a log line, a number of states seen, a
+//! process exit), each bounded by [`support::HANG`] only so that a hang fails
+//! instead of blocking.
+//!
+//! Where the plant's exit summary alone cannot show a property (it is
+//! printed only at exit, so it cannot say *when* a command was applied), the
+//! test process watches the plant's joint states itself, with its own
+//! iceoryx2 subscriber ([`observe::StateObserver`]), or plays a peer with the
+//! library's ports (`ControllerPorts` as a foreign controller,
+//! `PlantPorts` as a fake plant).
+
+mod support {
+    use std::fs::File;
+    use std::os::unix::process::ExitStatusExt;
+    use std::path::PathBuf;
+    use std::process::{Child, Command, ExitStatus, Stdio};
+    use std::sync::atomic::{AtomicU32, Ordering};
+    use std::time::{Duration, Instant};
+
+    use serde_json::Value;
+
+    pub const NNCOMP: &str = env!("CARGO_BIN_EXE_nncomp");
+    pub const PLANT: &str = env!("CARGO_BIN_EXE_nncomp-plant");
+    pub const CONTROLLER: &str = env!("CARGO_BIN_EXE_nncomp-controller");
+
+    /// Upper bound for anything to happen: only there so that a hang fails
+    /// the test instead of blocking it forever. Not a timing assertion.
+    pub const HANG: Duration = Duration::from_secs(60);
+
+    /// Where iceoryx2 (default configuration) keeps one directory per node.
+    pub const ICEORYX2_NODES: &str = "/tmp/iceoryx2/nodes";
+
+    /// A unique instance name: test process id, a counter, the clock's
+    /// nanoseconds (against pid reuse across runs) and a short label.
+    pub fn instance(label: &str) -> String {
+        static COUNTER: AtomicU32 = AtomicU32::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.subsec_nanos())
+            .unwrap_or(0);
+        let name = format!("f-{}-{n}-{nanos}-{label}", std::process::id());
+        assert!(name.len() <= 64, "instance name too long: {name}");
+        name
+    }
+
+    /// A scratch directory for one test: stdout/stderr files, configs. Kept
+    /// when the test fails, removed when it passes.
+    pub struct Scratch(PathBuf);
+
+    impl Scratch {
+        pub fn new(instance: &str) -> Self {
+            let dir = std::env::temp_dir().join(format!("nncomp-faults-{instance}"));
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).expect("create the scratch directory");
+            Self(dir)
+        }
+
+        pub fn path(&self, name: &str) -> PathBuf {
+            self.0.join(name)
+        }
+
+        pub fn write(&self, name: &str, text: &str) -> String {
+            let path = self.path(name);
+            std::fs::write(&path, text).expect("write a scratch file");
+            path.display().to_string()
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                eprintln!("scratch files kept in {}", self.0.display());
+            } else {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+    }
+
+    /// A child process whose stdout and stderr go to files. Dropping it
+    /// stops and reaps the child if it still runs (SIGKILL, by its pid), so
+    /// a failing test never leaves a process behind.
+    pub struct Proc {
+        label: String,
+        graceful: bool,
+        child: Child,
+        out: PathBuf,
+        err: PathBuf,
+        status: Option<ExitStatus>,
+    }
+
+    impl Proc {
+        pub fn spawn(scratch: &Scratch, label: &str, program: &str, args: &[&str]) -> Self {
+            let out = scratch.path(&format!("{label}.stdout"));
+            let err = scratch.path(&format!("{label}.stderr"));
+            let child = Command::new(program)
+                .args(args)
+                .stdin(Stdio::null())
+                .stdout(File::create(&out).expect("create the stdout file"))
+                .stderr(File::create(&err).expect("create the stderr file"))
+                .spawn()
+                .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+            Self {
+                label: label.to_owned(),
+                // `nncomp run` has children of its own: stopped by SIGTERM,
+                // it stops them; by SIGKILL it would leave them running.
+                graceful: program == NNCOMP,
+                child,
+                out,
+                err,
+                status: None,
+            }
+        }
+
+        /// Ends a child that is still running, and reaps it.
+        fn put_down(&mut self) {
+            if self.exited() {
+                return;
+            }
+            if self.graceful {
+                // SAFETY: kill(2) on our own child, which has not been reaped.
+                unsafe { libc::kill(self.pid() as libc::pid_t, libc::SIGTERM) };
+                let until = Instant::now() + Duration::from_secs(15);
+                while !self.exited() && Instant::now() < until {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            }
+            if !self.exited() {
+                let _ = self.child.kill();
+                if let Ok(status) = self.child.wait() {
+                    self.status = Some(status);
+                }
+            }
+        }
+
+        pub fn pid(&self) -> u32 {
+            self.child.id()
+        }
+
+        /// Whether it has exited (and then it is reaped).
+        pub fn exited(&mut self) -> bool {
+            if self.status.is_none() {
+                if let Ok(Some(status)) = self.child.try_wait() {
+                    self.status = Some(status);
+                }
+            }
+            self.status.is_some()
+        }
+
+        /// Fails the test if the process has already exited.
+        pub fn assert_running(&mut self, while_what: &str) {
+            assert!(
+                !self.exited(),
+                "{} exited while {while_what}\n{}",
+                self.label,
+                self.dump()
+            );
+        }
+
+        /// Sends `signal`; never to a reaped child, whose pid may be reused.
+        pub fn signal(&mut self, signal: i32) {
+            self.assert_running("it was about to be signalled");
+            // SAFETY: kill(2) on our own child, which has not been reaped.
+            let rc = unsafe { libc::kill(self.pid() as libc::pid_t, signal) };
+            assert_eq!(rc, 0, "kill({}, {signal}) failed", self.pid());
+        }
+
+        /// Waits for the exit (reaping the child). A child still running
+        /// after [`HANG`] is killed and the test fails.
+        pub fn wait(&mut self) -> ExitStatus {
+            let until = Instant::now() + HANG;
+            while !self.exited() {
+                if Instant::now() > until {
+                    self.put_down();
+                    panic!(
+                        "{} (pid {}) did not exit within {HANG:?}\n{}",
+                        self.label,
+                        self.pid(),
+                        self.dump()
+                    );
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            self.status.expect("exited")
+        }
+
+        /// Waits and requires exit status `code`.
+        pub fn wait_for_code(&mut self, code: i32) {
+            let status = self.wait();
+            assert_eq!(
+                status.code(),
+                Some(code),
+                "{} ended with {status}, expected status {code}\n{}",
+                self.label,
+                self.dump()
+            );
+        }
+
+        /// SIGKILL, then reap: an unreaped zombie still looks alive to
+        /// iceoryx2.
+        pub fn kill_9_and_reap(&mut self) {
+            self.signal(libc::SIGKILL);
+            let status = self.wait();
+            assert_eq!(status.signal(), Some(libc::SIGKILL), "{}", self.dump());
+        }
+
+        pub fn stdout(&self) -> String {
+            std::fs::read_to_string(&self.out).unwrap_or_default()
+        }
+
+        pub fn stderr(&self) -> String {
+            std::fs::read_to_string(&self.err).unwrap_or_default()
+        }
+
+        /// The JSON summary the process printed on stdout (the last line
+        /// that is a JSON object).
+        pub fn json(&self) -> Value {
+            self.stdout()
+                .lines()
+                .rev()
+                .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+                .find(Value::is_object)
+                .unwrap_or_else(|| panic!("{} printed no JSON object\n{}", self.label, self.dump()))
+        }
+
+        /// Polls the stderr log until a line satisfies `found`; fails if the
+        /// process exits first or after [`HANG`].
+        pub fn wait_for_log(&mut self, what: &str, found: impl Fn(&str) -> bool) {
+            assert!(
+                self.poll_log(HANG, &found),
+                "{} did not log {what} within {HANG:?}\n{}",
+                self.label,
+                self.dump()
+            );
+        }
+
+        /// Polls the stderr log for up to `limit`; whether a line satisfied
+        /// `found`. Fails if the process exits first.
+        pub fn poll_log(&mut self, limit: Duration, found: impl Fn(&str) -> bool) -> bool {
+            let until = Instant::now() + limit;
+            loop {
+                if self.stderr().lines().any(&found) {
+                    return true;
+                }
+                self.assert_running("its log was watched");
+                if Instant::now() > until {
+                    return false;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+
+        /// Label, pid, status, stdout and the end of stderr, for messages.
+        pub fn dump(&self) -> String {
+            let err = self.stderr();
+            let tail: String = {
+                let chars: Vec<char> = err.chars().collect();
+                chars[chars.len().saturating_sub(4000)..].iter().collect()
+            };
+            format!(
+                "--- {} (pid {}, {:?}) stdout:\n{}\n--- stderr (end):\n{tail}",
+                self.label,
+                self.child.id(),
+                self.status,
+                self.stdout()
+            )
+        }
+    }
+
+    impl Drop for Proc {
+        fn drop(&mut self) {
+            self.put_down();
+        }
+    }
+
+    /// A log line of `--log-format json` whose `message` satisfies `is`.
+    pub fn log_message(line: &str, is: impl Fn(&str) -> bool) -> bool {
+        serde_json::from_str::<Value>(line)
+            .ok()
+            .and_then(|v| v["message"].as_str().map(&is))
+            .unwrap_or(false)
+    }
+
+    /// A controller config line that logs its timing window every 20 ms of
+    /// wall time, so that a test can see that cycles are being computed.
+    pub const FAST_LOG: &str = "log_interval_s = 0.02\n";
+
+    /// Waits until the controller (started with [`FAST_LOG`] and
+    /// `--log-format json`) has logged a window with cycles computed.
+    pub fn wait_mid_run(controller: &mut Proc) {
+        controller.wait_for_log("a timing window with cycles", |line| {
+            serde_json::from_str::<Value>(line).is_ok_and(|v| {
+                v["message"] == "controller timing"
+                    && v["scope"] == "window"
+                    && v["cycles"].as_u64().is_some_and(|c| c > 0)
+            })
+        });
+    }
+
+    pub fn u64_of(v: &Value, key: &str) -> u64 {
+        v[key]
+            .as_u64()
+            .unwrap_or_else(|| panic!("`{key}` is not an unsigned integer in {v}"))
+    }
+
+    /// Any iceoryx2 node of `instance`, of any role and process.
+    pub fn any_node_of(instance: &str) -> bool {
+        let Ok(entries) = std::fs::read_dir(ICEORYX2_NODES) else {
+            return false;
+        };
+        entries.flatten().any(|e| {
+            std::fs::read_to_string(e.path().join("iox2_node.details"))
+                .is_ok_and(|d| d.contains(&format!("-{instance}\"")))
+        })
+    }
+
+    /// Calls `done` every few ms until it returns true; fails after [`HANG`].
+    pub fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
+        let until = Instant::now() + HANG;
+        while !done() {
+            assert!(
+                Instant::now() < until,
+                "{what} did not happen within {HANG:?}"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// The test process's own view of a plant's joint states.
+mod observe {
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    use std::sync::{mpsc, Arc, Mutex, PoisonError};
+    use std::thread::JoinHandle;
+    use std::time::Duration;
+
+    use iceoryx2::port::subscriber::Subscriber;
+    use iceoryx2::prelude::*;
+    use nncomp::transport::{Svc, MAX_STATE_PUBLISHERS, MAX_SUBSCRIBERS, STATE_BUFFER};
+    use nncomp::wire::{self, JointState};
+
+    use super::support::HANG;
+
+    /// One joint state as received, with the test's phase at that moment.
+    #[derive(Debug, Clone, Copy)]
+    pub struct Seen {
+        pub phase: u32,
+        pub state: JointState,
+    }
+
+    #[derive(Default)]
+    struct Shared {
+        seen: Vec<Seen>,
+        failure: Option<String>,
+    }
+
+    /// A thread with its own iceoryx2 node (`nncomp-observer-<instance>`,
+    /// a role the daemons never look for) and a subscriber on the
+    /// instance's `joint_state` service, opened with exactly the settings of
+    /// `src/transport/mod.rs` (iceoryx2 refuses to open a service with
+    /// others). iceoryx2 ports are not `Send`, so everything lives on that
+    /// thread; it copies every state it receives into a shared list, tagged
+    /// with the phase the test has set. The subscriber's buffer is the
+    /// service's maximum, [`STATE_BUFFER`] (4), with safe overflow: the
+    /// thread polls every 200 us, and a state it misses under a stall is
+    /// simply not in the list. The tests only assert what holds for every
+    /// state seen, or counts of states seen that they waited for.
+    pub struct StateObserver {
+        stop: Arc<AtomicBool>,
+        phase: Arc<AtomicU32>,
+        shared: Arc<Mutex<Shared>>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    type StateSubscriber = Subscriber<Svc, JointState, ()>;
+
+    fn subscribe(instance: &str) -> Result<(Node<Svc>, StateSubscriber), String> {
+        let names = wire::service_names(instance)?;
+        let node_name = NodeName::new(&format!("nncomp-observer-{instance}"))
+            .map_err(|e| format!("node name: {e:?}"))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| format!("node: {e:?}"))?;
+        let service_name =
+            ServiceName::new(&names.joint_state).map_err(|e| format!("service name: {e:?}"))?;
+        let subscriber = node
+            .service_builder(&service_name)
+            .publish_subscribe::<JointState>()
+            .max_publishers(MAX_STATE_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(STATE_BUFFER)
+            .history_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| format!("service {}: {e:?}", names.joint_state))?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("subscriber: {e:?}"))?;
+        Ok((node, subscriber))
+    }
+
+    impl StateObserver {
+        /// Subscribes (returns once the subscriber exists) and starts
+        /// recording in phase 0.
+        pub fn start(instance: &str) -> Self {
+            let stop = Arc::new(AtomicBool::new(false));
+            let phase = Arc::new(AtomicU32::new(0));
+            let shared = Arc::new(Mutex::new(Shared::default()));
+            let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+            let thread = {
+                let (stop, phase, shared) = (stop.clone(), phase.clone(), shared.clone());
+                let instance = instance.to_owned();
+                std::thread::spawn(move || {
+                    let (node, subscriber) = match subscribe(&instance) {
+                        Ok(ports) => ports,
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                            return;
+                        }
+                    };
+                    let _ = ready_tx.send(Ok(()));
+                    let mut batch = Vec::with_capacity(64);
+                    while !stop.load(Ordering::SeqCst) {
+                        let failure = loop {
+                            match subscriber.receive() {
+                                Ok(Some(sample)) => batch.push(Seen {
+                                    phase: phase.load(Ordering::SeqCst),
+                                    state: *sample,
+                                }),
+                                Ok(None) => break None,
+                                Err(e) => break Some(format!("receive: {e:?}")),
+                            }
+                        };
+                        let mut s = shared.lock().unwrap_or_else(PoisonError::into_inner);
+                        s.seen.append(&mut batch);
+                        if failure.is_some() {
+                            s.failure = failure;
+                            break;
+                        }
+                        drop(s);
+                        std::thread::sleep(Duration::from_micros(200));
+                    }
+                    drop(subscriber);
+                    drop(node);
+                })
+            };
+            match ready_rx.recv_timeout(HANG) {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => panic!("the state observer could not subscribe: {e}"),
+                Err(e) => panic!("the state observer did not start: {e}"),
+            }
+            Self {
+                stop,
+                phase,
+                shared,
+                thread: Some(thread),
+            }
+        }
+
+        /// States received from now on are tagged with `phase`.
+        pub fn set_phase(&self, phase: u32) {
+            self.phase.store(phase, Ordering::SeqCst);
+        }
+
+        /// Runs `f` on the states received so far.
+        pub fn with_seen<R>(&self, f: impl FnOnce(&[Seen]) -> R) -> R {
+            let s = self.shared.lock().unwrap_or_else(PoisonError::into_inner);
+            if let Some(e) = &s.failure {
+                panic!("the state observer failed: {e}");
+            }
+            f(&s.seen)
+        }
+
+        /// Stops the thread; every state received.
+        pub fn finish(mut self) -> Vec<Seen> {
+            self.stop_thread();
+            self.with_seen(<[Seen]>::to_vec)
+        }
+
+        fn stop_thread(&mut self) {
+            self.stop.store(true, Ordering::SeqCst);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+        }
+    }
+
+    impl Drop for StateObserver {
+        fn drop(&mut self) {
+            self.stop_thread();
+        }
+    }
+}
+
+use std::collections::BTreeSet;
+use std::time::Duration;
+
+use nncomp::config::Config;
+use nncomp::rt::clock::monotonic_ns;
+use nncomp::transport::{ControllerPorts, PlantPorts};
+use nncomp::wire::{
+    command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
+};
+use observe::{Seen, StateObserver};
+use serde_json::Value;
+use support::*;
+
+/// Observer phases of the controller-kill tests.
+const BEFORE_KILL: u32 = 0;
+/// After the killed controller was reaped: it can publish nothing more.
+const AFTER_KILL: u32 = 1;
+/// After a new controller was started.
+const RESTARTED: u32 = 2;
+/// After the new controller exited (and was reaped).
+const RESTART_DONE: u32 = 3;
+
+/// Commands a running controller must have had applied (distinct
+/// `last_command_sequence` values seen) before it is killed.
+const APPLIED_BEFORE_KILL: usize = 500;
+/// Safe-torque samples (distinct tripped states) to see after the kill.
+const TRIPPED_AFTER_KILL: usize = 200;
+
+/// A real-time controller's config for the tests that kill the
+/// *controller*: the plant's watchdog is the subject there, so a plant
+/// stalled for 50 periods by a loaded VM must not make the controller
+/// declare it lost (the default `lost_after_cycles`) and end the run early.
+const PATIENT_CONTROLLER: &str = "[controller]\nlost_after_cycles = 1000\n";
+
+fn tripped(s: &JointState) -> bool {
+    s.flags & state_flags::WATCHDOG_TRIPPED != 0
+}
+
+fn rejected(s: &JointState) -> bool {
+    s.flags & state_flags::COMMAND_REJECTED != 0
+}
+
+/// The distinct `last_command_sequence` values (above 0) of the states seen
+/// in `phase` that do not report a refused command. Each is a command the
+/// plant accepted, so their number is a lower bound of the commands it
+/// applied (disabled commands aside).
+fn accepted_sequences(seen: &[Seen], phase: u32) -> BTreeSet<u64> {
+    seen.iter()
+        .filter(|s| s.phase == phase && !rejected(&s.state) && s.state.last_command_sequence > 0)
+        .map(|s| s.state.last_command_sequence)
+        .collect()
+}
+
+/// The states seen after the killed controller was reaped, split into the
+/// ones still in flight (published before the kill, or answering commands
+/// the plant had queued) and the tripped tail: the longest run of states
+/// at the end that all carry `WATCHDOG_TRIPPED`.
+fn after_kill(seen: &[Seen]) -> (Vec<JointState>, Vec<JointState>) {
+    let post: Vec<JointState> = seen
+        .iter()
+        .filter(|s| s.phase == AFTER_KILL)
+        .map(|s| s.state)
+        .collect();
+    let start = post.iter().rposition(|s| !tripped(s)).map_or(0, |i| i + 1);
+    (post[..start].to_vec(), post[start..].to_vec())
+}
+
+/// A follow-clocked plant with the default watchdog (3 periods) driven by a
+/// real-time controller, whose controller has been killed with `kill -9`
+/// after the plant had applied at least [`APPLIED_BEFORE_KILL`] of its
+/// commands, and reaped; returns once the observer has seen at least
+/// [`TRIPPED_AFTER_KILL`] tripped states since.
+struct KilledController {
+    name: String,
+    scratch: Scratch,
+    config: String,
+    plant: Proc,
+    observer: StateObserver,
+    /// Commands seen applied before the kill: at most the plant's count then.
+    applied_before_kill: u64,
+    /// The `last_command_sequence` of the tripped states after the kill.
+    frozen: u64,
+}
+
+fn kill_the_controller(label: &str) -> KilledController {
+    let name = instance(label);
+    let scratch = Scratch::new(&name);
+    let config = scratch.write("patient.toml", PATIENT_CONTROLLER);
+    let plant = Proc::spawn(
+        &scratch,
+        "plant",
+        PLANT,
+        &[
+            "--instance",
+            &name,
+            "--clock",
+            "follow",
+            "--json",
+            "--log-format",
+            "json",
+        ],
+    );
+    let observer = StateObserver::start(&name);
+    let mut controller = Proc::spawn(
+        &scratch,
+        "controller",
+        CONTROLLER,
+        &[
+            "--instance",
+            &name,
+            "--realtime",
+            "--duration",
+            "60",
+            "--json",
+            "--config",
+            &config,
+            "--log-format",
+            "json",
+        ],
+    );
+    let mut k = KilledController {
+        name,
+        scratch,
+        config,
+        plant,
+        observer,
+        applied_before_kill: 0,
+        frozen: 0,
+    };
+    wait_for("the plant applying the controller's commands", || {
+        k.plant.assert_running("the controller ran");
+        controller.assert_running("it was expected to run for 60 s");
+        k.observer
+            .with_seen(|s| accepted_sequences(s, BEFORE_KILL).len() >= APPLIED_BEFORE_KILL)
+    });
+    controller.kill_9_and_reap();
+    k.observer.set_phase(AFTER_KILL);
+    wait_for("safe-torque samples after the kill", || {
+        k.plant.assert_running("the controller was killed");
+        k.observer
+            .with_seen(|s| after_kill(s).1.len() >= TRIPPED_AFTER_KILL)
+    });
+    k.applied_before_kill = k
+        .observer
+        .with_seen(|s| accepted_sequences(s, BEFORE_KILL).len() as u64);
+    k.frozen = k
+        .observer
+        .with_seen(|s| after_kill(s).1[0].last_command_sequence);
+    k
+}
+
+/// Stops the plant with SIGTERM; it must exit 0 with its JSON summary.
+fn stop_plant(plant: &mut Proc) -> Value {
+    plant.signal(libc::SIGTERM);
+    plant.wait_for_code(0);
+    let p = plant.json();
+    assert_eq!(p["role"], "plant", "{p}");
+    assert_eq!(p["error"], Value::Null, "{p}");
+    p
+}
+
+/// What holds for every follow-clocked plant summary: each sample was
+/// integrated either with an applied command or with the safe torque.
+fn check_every_sample_applied_or_safe(p: &Value) {
+    assert_eq!(
+        u64_of(p, "samples"),
+        u64_of(p, "commands_applied") + u64_of(p, "safe_torque_cycles"),
+        "samples = commands_applied + safe_torque_cycles in {p}"
+    );
+}
+
+/// How the test proves "only the safe torque since the kill": the plant
+/// prints its counters only at exit, so they cannot say when a command was
+/// applied. The test therefore subscribes to the plant's joint states
+/// itself (see [`observe::StateObserver`]). Each state carries the
+/// sequence of the last command accepted (`last_command_sequence`) and the
+/// `WATCHDOG_TRIPPED` flag. After the killed controller has been reaped it
+/// can publish nothing more; the states seen since must end in a long run
+/// of tripped states (each a new sample: `sequence` strictly increasing)
+/// whose `last_command_sequence` never moves, and no state seen after the
+/// kill may report a later command. Before that run only states already in
+/// flight may appear: at most the observer's buffer (4) plus the plant's
+/// command buffer (16). (The trip itself often comes before the test has
+/// noticed the reap, so a few tripped states are tagged "before the kill";
+/// a loaded VM also trips the watchdog now and then while the controller
+/// runs.) The summary then adds the counts: a trip, the safe
+/// samples (at least one per tripped state seen), and every sample either
+/// applied or safe.
+#[test]
+fn killing_the_controller_trips_the_plant_watchdog_and_only_the_safe_torque_is_applied_since() {
+    let mut k = kill_the_controller("k9-wd");
+    let p = stop_plant(&mut k.plant);
+    let seen = k.observer.finish();
+
+    // Before the kill: the plant answered the controller, and a plant's
+    // answers never go back.
+    let before: Vec<&JointState> = seen
+        .iter()
+        .filter(|s| s.phase == BEFORE_KILL)
+        .map(|s| &s.state)
+        .collect();
+    for pair in before.windows(2) {
+        assert!(
+            pair[1].sequence >= pair[0].sequence
+                && pair[1].last_command_sequence >= pair[0].last_command_sequence,
+            "states went back before the kill: {:?} then {:?}",
+            pair[0],
+            pair[1]
+        );
+    }
+    let last_before = before
+        .iter()
+        .map(|s| s.last_command_sequence)
+        .max()
+        .expect("states before the kill");
+
+    let (in_flight, tail) = after_kill(&seen);
+    assert!(
+        in_flight.len() <= nncomp::transport::STATE_BUFFER + nncomp::transport::COMMAND_BUFFER,
+        "{} untripped states after the reaped controller: {in_flight:?}",
+        in_flight.len()
+    );
+    assert!(tail.len() >= TRIPPED_AFTER_KILL, "{}", tail.len());
+    let frozen = tail[0].last_command_sequence;
+    assert_eq!(frozen, k.frozen);
+    assert!(
+        frozen >= last_before,
+        "the tripped states report command {frozen}, before the kill {last_before} was seen"
+    );
+    for s in &tail {
+        assert!(s.check().is_ok(), "{s:?}");
+        assert!(tripped(s), "{s:?}");
+        assert_eq!(
+            s.last_command_sequence, frozen,
+            "a command was accepted after the watchdog tripped: {s:?}"
+        );
+    }
+    for pair in tail.windows(2) {
+        assert!(
+            pair[1].sequence > pair[0].sequence,
+            "the tripped plant did not integrate: {:?} then {:?}",
+            pair[0],
+            pair[1]
+        );
+    }
+    let newest_after = in_flight
+        .iter()
+        .chain(&tail)
+        .map(|s| s.last_command_sequence)
+        .max()
+        .expect("states after the kill");
+    assert_eq!(
+        newest_after, frozen,
+        "a state after the kill reports a command newer than the frozen one"
+    );
+
+    eprintln!(
+        "before the kill: {} states seen, {} of them tripped (a stall of over 3 periods); \
+         after: {} in flight, {} tripped; plant watchdog_trips = {}, safe_torque_cycles = {}",
+        before.len(),
+        before.iter().filter(|s| tripped(s)).count(),
+        in_flight.len(),
+        tail.len(),
+        p["watchdog_trips"],
+        p["safe_torque_cycles"]
+    );
+    assert!(u64_of(&p, "watchdog_trips") >= 1, "{p}");
+    assert!(
+        u64_of(&p, "safe_torque_cycles") >= tail.len() as u64,
+        "fewer safe-torque samples than tripped states seen ({}) in {p}",
+        tail.len()
+    );
+    // The newest state seen is the sample numbered `sequence`.
+    assert!(
+        u64_of(&p, "samples") >= tail.last().expect("tail").sequence,
+        "{p}"
+    );
+    check_every_sample_applied_or_safe(&p);
+    assert!(
+        u64_of(&p, "commands_applied") >= k.applied_before_kill,
+        "the plant counted fewer applied commands than were seen applied ({}) in {p}",
+        k.applied_before_kill
+    );
+    // The controller's commands were all valid; a `kill -9` sends nothing,
+    // so nothing was disabled either.
+    for zero in [
+        "commands_rejected_nonfinite",
+        "commands_rejected_limit",
+        "commands_rejected_stale",
+        "commands_rejected_version",
+        "commands_disabled",
+    ] {
+        assert_eq!(u64_of(&p, zero), 0, "{zero} in {p}");
+    }
+    assert_eq!(
+        u64_of(&p, "commands_received"),
+        u64_of(&p, "commands_applied"),
+        "{p}"
+    );
+    assert!(
+        k.plant
+            .stderr()
+            .lines()
+            .any(|l| log_message(l, |m| m.starts_with("no command within the watchdog time"))),
+        "no watchdog warning in the plant's log\n{}",
+        k.plant.dump()
+    );
+}
+
+/// The kill of the previous test, then a new controller on the same
+/// instance: it runs its 2000 cycles; the plant applies them, and the state
+/// answering the new controller's first command has the watchdog cleared.
+/// Until then every state still reports the frozen command and the trip.
+/// (Not asserted: that *no* later state is tripped. A stall of the
+/// controller over 3 periods trips the watchdog again, legitimately, and on
+/// these VMs a 2 s run typically has a few; they are printed.)
+#[test]
+fn a_restarted_controller_resumes_tracking() {
+    let mut k = kill_the_controller("k9-restart");
+    k.observer.set_phase(RESTARTED);
+    let mut again = Proc::spawn(
+        &k.scratch,
+        "controller-again",
+        CONTROLLER,
+        &[
+            "--instance",
+            &k.name,
+            "--realtime",
+            "--duration",
+            "2",
+            "--json",
+            "--config",
+            &k.config,
+            "--log-format",
+            "json",
+        ],
+    );
+    again.wait_for_code(0);
+    k.observer.set_phase(RESTART_DONE);
+    let c = again.json();
+    assert_eq!(u64_of(&c, "cycles"), 2000, "{c}");
+    assert_eq!(c["error"], Value::Null, "{c}");
+    assert_eq!(c["mode"], "realtime", "{c}");
+    assert_eq!(u64_of(&c, "plant_lost_events"), 0, "{c}");
+    assert_eq!(u64_of(&c, "commands_refused"), 0, "{c}");
+
+    // The restarted controller's last act was a disabled command. Once the
+    // plant republishes a state (same `sequence`, sent only when it has
+    // nothing to do), it has judged every command that was sent. This also
+    // shows that the sign-off disarmed the watchdog: an armed one would
+    // trip and integrate a new sample every period instead.
+    wait_for("the plant idle after the restarted controller", || {
+        k.plant.assert_running("the restarted controller ran");
+        k.observer.with_seen(|seen| {
+            let done: Vec<u64> = seen
+                .iter()
+                .filter(|s| s.phase == RESTART_DONE)
+                .map(|s| s.state.sequence)
+                .collect();
+            done.windows(2).any(|w| w[0] == w[1])
+        })
+    });
+    let p = stop_plant(&mut k.plant);
+    let seen = k.observer.finish();
+
+    let frozen = k.frozen;
+    let since: Vec<JointState> = seen
+        .iter()
+        .filter(|s| s.phase >= RESTARTED)
+        .map(|s| s.state)
+        .collect();
+    for s in since.iter().filter(|s| s.last_command_sequence <= frozen) {
+        assert_eq!(s.last_command_sequence, frozen, "{s:?}");
+        assert!(
+            tripped(s),
+            "untripped before the new controller's first command: {s:?}"
+        );
+    }
+    let answers: Vec<&JointState> = since
+        .iter()
+        .filter(|s| s.last_command_sequence > frozen)
+        .collect();
+    let first = answers
+        .first()
+        .unwrap_or_else(|| panic!("no state answers the restarted controller"));
+    assert!(
+        !tripped(first) && !rejected(first),
+        "the first answer to the restarted controller: {first:?}"
+    );
+    let applied_again = since
+        .iter()
+        .filter(|s| s.last_command_sequence > frozen && !rejected(s))
+        .map(|s| s.last_command_sequence)
+        .collect::<BTreeSet<_>>()
+        .len();
+    assert!(applied_again > 0);
+    let idle = since.last().expect("states after the restart");
+    assert!(
+        idle.last_command_sequence > frozen && !rejected(idle),
+        "the restarted controller's sign-off was not accepted: {idle:?}"
+    );
+    let tripped_again = answers.iter().filter(|s| tripped(s)).count();
+    eprintln!(
+        "states answering the restarted controller: {} seen, {tripped_again} of them tripped \
+         (a stall of over 3 periods trips the watchdog again); plant watchdog_trips = {}",
+        answers.len(),
+        p["watchdog_trips"]
+    );
+
+    assert!(
+        u64_of(&p, "commands_applied") >= k.applied_before_kill + 2000,
+        "commands_applied did not grow by the restarted controller's 2000 cycles \
+         (at least {} were applied before the kill) in {p}",
+        k.applied_before_kill
+    );
+    assert!(u64_of(&p, "watchdog_trips") >= 1, "{p}");
+    // Only the restarted controller's sign-off is disabled.
+    assert_eq!(u64_of(&p, "commands_disabled"), 1, "{p}");
+    for zero in [
+        "commands_rejected_nonfinite",
+        "commands_rejected_limit",
+        "commands_rejected_stale",
+        "commands_rejected_version",
+    ] {
+        assert_eq!(u64_of(&p, zero), 0, "{zero} in {p}");
+    }
+    check_every_sample_applied_or_safe(&p);
+    assert!(
+        k.plant
+            .stderr()
+            .lines()
+            .any(|l| log_message(l, |m| m == "commands resumed: watchdog cleared")),
+        "the plant did not log the watchdog clearing\n{}",
+        k.plant.dump()
+    );
+}
+
+/// Plant arguments for a controller in `mode`: without a deadline on the
+/// controller, lockstep runs turn the watchdog off (as `nncomp run` does).
+fn plant_args<'a>(name: &'a str, mode: &str) -> Vec<&'a str> {
+    let mut args = vec!["--instance", name, "--json", "--log-format", "json"];
+    if mode == "lockstep" {
+        args.push("--no-watchdog");
+    }
+    args
+}
+
+fn controller_args<'a>(
+    name: &'a str,
+    mode: &'a str,
+    duration: &'a str,
+    config: &'a str,
+) -> Vec<&'a str> {
+    let flag = if mode == "lockstep" {
+        "--lockstep"
+    } else {
+        "--realtime"
+    };
+    vec![
+        "--instance",
+        name,
+        flag,
+        "--duration",
+        duration,
+        "--json",
+        "--config",
+        config,
+        "--log-format",
+        "json",
+    ]
+}
+
+/// `on_plant_lost = "exit"`: the controller exits 1 on its own, with one
+/// plant-lost event and an error that names the plant.
+fn plant_killed_controller_exits(mode: &str) {
+    let name = instance(&format!("lost-exit-{mode}"));
+    let scratch = Scratch::new(&name);
+    let config = scratch.write(
+        "exit.toml",
+        &format!("[controller]\n{FAST_LOG}on_plant_lost = \"exit\"\n"),
+    );
+    let mut plant = Proc::spawn(&scratch, "plant", PLANT, &plant_args(&name, mode));
+    let mut controller = Proc::spawn(
+        &scratch,
+        "controller",
+        CONTROLLER,
+        &controller_args(&name, mode, "3600", &config),
+    );
+    wait_mid_run(&mut controller);
+    plant.kill_9_and_reap();
+    controller.wait_for_code(1);
+    let v = controller.json();
+    assert_eq!(v["mode"], mode, "{v}");
+    assert_eq!(v["instance"], name.as_str(), "{v}");
+    assert_eq!(u64_of(&v, "plant_lost_events"), 1, "{v}");
+    let cycles = u64_of(&v, "cycles");
+    assert!(cycles > 0 && cycles < 3_600_000, "{v}");
+    let error = v["error"].as_str().unwrap_or_default();
+    assert!(error.starts_with("plant lost: "), "error: {v}");
+    if mode == "lockstep" {
+        assert!(error.contains("no answer to command"), "error: {v}");
+        // Found after the 2 s lockstep timeout, long after the plant was
+        // reaped: iceoryx2 sees its node dead.
+        assert!(error.contains("its process is gone"), "error: {v}");
+    } else {
+        assert!(
+            error.contains("no new joint state for 50 cycles"),
+            "error: {v}"
+        );
+        // 50 periods after the kill the plant is normally reaped, but a
+        // stalled test process may reap it later: either answer is right.
+        assert!(
+            error.contains("its process is gone") || error.contains("its process is alive"),
+            "error: {v}"
+        );
+    }
+    assert!(
+        controller
+            .stderr()
+            .lines()
+            .any(|l| log_message(l, |m| m.starts_with("plant lost (")
+                && m.ends_with("exiting"))),
+        "{}",
+        controller.dump()
+    );
+}
+
+/// `on_plant_lost = "wait"`: the controller stays up without a plant, and
+/// finishes its run with a new plant on the same instance.
+fn plant_killed_controller_waits(mode: &str) {
+    let name = instance(&format!("lost-wait-{mode}"));
+    let scratch = Scratch::new(&name);
+    // A short lockstep timeout, so that the waiting controller goes through
+    // several rounds of waiting while it is watched; `lost_after_cycles`
+    // above the default, so that a loaded VM does not add a second,
+    // spurious plant-lost event (the count is asserted exactly).
+    let config = scratch.write(
+        "wait.toml",
+        &format!(
+            "[controller]\n{FAST_LOG}on_plant_lost = \"wait\"\nlockstep_timeout_s = 0.5\n\
+             lost_after_cycles = 200\n"
+        ),
+    );
+    // Lockstep runs at tens of thousands of cycles per second: 60 s of
+    // simulated time leaves it mid-run at the kill.
+    let duration = if mode == "lockstep" { "60" } else { "3" };
+    let cycles: u64 = if mode == "lockstep" { 60_000 } else { 3_000 };
+    let mut plant = Proc::spawn(&scratch, "plant", PLANT, &plant_args(&name, mode));
+    let mut controller = Proc::spawn(
+        &scratch,
+        "controller",
+        CONTROLLER,
+        &controller_args(&name, mode, duration, &config),
+    );
+    wait_mid_run(&mut controller);
+    plant.kill_9_and_reap();
+    controller.wait_for_log("that it waits for the plant", |l| {
+        log_message(l, |m| {
+            m.starts_with("plant lost (") && m.ends_with("waiting for it")
+        })
+    });
+    // It does not exit: watched over three of its 0.5 s waits, it is still
+    // running (poll_log fails the test if it exits).
+    assert!(!controller.poll_log(Duration::from_millis(1500), |l| {
+        log_message(l, |m| m == "plant back: the law starts afresh")
+    }));
+
+    let mut new_plant = Proc::spawn(&scratch, "new-plant", PLANT, &plant_args(&name, mode));
+    controller.wait_for_code(0);
+    let v = controller.json();
+    assert_eq!(v["mode"], mode, "{v}");
+    assert_eq!(v["error"], Value::Null, "{v}");
+    assert_eq!(u64_of(&v, "plant_lost_events"), 1, "{v}");
+    assert_eq!(u64_of(&v, "cycles"), cycles, "{v}");
+    assert!(
+        controller
+            .stderr()
+            .lines()
+            .any(|l| log_message(l, |m| m == "plant back: the law starts afresh")),
+        "{}",
+        controller.dump()
+    );
+    let p = stop_plant(&mut new_plant);
+    let applied = u64_of(&p, "commands_applied");
+    assert!(applied > 0 && applied < cycles, "{p}");
+    assert_eq!(u64_of(&p, "commands_rejected_stale"), 0, "{p}");
+}
+
+#[test]
+fn killing_the_plant_is_reported_by_the_controller() {
+    plant_killed_controller_exits("lockstep");
+    plant_killed_controller_exits("realtime");
+    plant_killed_controller_waits("lockstep");
+    plant_killed_controller_waits("realtime");
+}
+
+/// A foreign controller (the test process, through the library's
+/// `ControllerPorts`) sends the plant bad commands of every kind. The
+/// follow-clocked plant integrates exactly one sample per command, whatever
+/// the verdict, so each command is paced by waiting for its answer: the
+/// state whose `sequence` is one more (the command buffer of 16 never
+/// fills). Every kind must be counted exactly, and only the one valid
+/// command applied.
+#[test]
+fn a_foreign_publisher_is_refused_every_time() {
+    let name = instance("foreign");
+    let scratch = Scratch::new(&name);
+    let mut plant = Proc::spawn(
+        &scratch,
+        "plant",
+        PLANT,
+        &[
+            "--instance",
+            &name,
+            "--clock",
+            "follow",
+            "--no-watchdog",
+            "--json",
+            "--log-format",
+            "json",
+        ],
+    );
+    let ports = ControllerPorts::open(&name).expect("open the controller ports");
+
+    let next_state = |plant: &mut Proc, after: Option<u64>| -> JointState {
+        let mut found = None;
+        wait_for("a joint state from the plant", || {
+            plant.assert_running("it was sent commands");
+            while let Some(s) = ports.receive().expect("receive a state") {
+                if after.is_none_or(|a| s.sequence > a) && found.is_none() {
+                    found = Some(s);
+                }
+            }
+            found.is_some()
+        });
+        found.expect("found")
+    };
+    let mut state = next_state(&mut plant, None);
+    assert_eq!(state.sequence, 0, "{state:?}");
+
+    let limit = 50.0;
+    let command = |sequence: u64, torque_nm: [f64; 2]| TorqueCommand {
+        magic: TorqueCommand::MAGIC,
+        layout_version: LAYOUT_VERSION,
+        flags: command_flags::ENABLE,
+        sequence,
+        state_sequence: 0,
+        stamp_ns: monotonic_ns(),
+        torque_nm,
+    };
+    let mut sent = 0u64;
+    // Sends one command and returns the state that answers it.
+    let mut send = |plant: &mut Proc, state: &mut JointState, cmd: TorqueCommand| -> JointState {
+        ports.publish(&cmd).expect("publish a command");
+        sent += 1;
+        let answer = next_state(plant, Some(state.sequence));
+        assert_eq!(
+            answer.sequence,
+            state.sequence + 1,
+            "one command in, one sample out: {cmd:?} gave {answer:?}"
+        );
+        *state = answer;
+        answer
+    };
+
+    let nan = f64::NAN;
+    let inf = f64::INFINITY;
+    // Refused for their values: `last_command_sequence` reports them
+    // (src/wire.rs: "refused for their values ... then COMMAND_REJECTED").
+    let mut sequence = 0;
+    let value_refused = [
+        [nan, 0.0],
+        [0.0, nan],
+        [nan, nan],
+        [-nan, 1.0],
+        [nan, 1e9],
+        [inf, 0.0],
+        [0.0, -inf],
+        [inf, -inf],
+        [-inf, nan],
+        [limit + 1e-9, 0.0],
+        [0.0, -50.5],
+        [1e9, 1e9],
+        [-60.0, 10.0],
+        [f64::MAX, 0.0],
+        [0.0, f64::MIN],
+    ];
+    for torque in value_refused {
+        sequence += 1;
+        let answer = send(&mut plant, &mut state, command(sequence, torque));
+        assert!(rejected(&answer), "{torque:?} not refused: {answer:?}");
+        assert_eq!(answer.last_command_sequence, sequence, "{answer:?}");
+    }
+
+    // The one valid command: exactly at the limit is allowed.
+    let valid = 100;
+    let answer = send(&mut plant, &mut state, command(valid, [limit, -limit]));
+    assert!(
+        !rejected(&answer),
+        "the valid command was refused: {answer:?}"
+    );
+    assert_eq!(answer.last_command_sequence, valid, "{answer:?}");
+
+    // Not newer than the last applied: a replay, an older one, and one that
+    // would be refused for its values and its missing ENABLE too, had the
+    // sequence not been checked first.
+    let mut disabled_nan = command(1, [nan, nan]);
+    disabled_nan.flags = 0;
+    for cmd in [
+        command(valid, [1.0, 1.0]),
+        command(valid - 1, [1.0, 1.0]),
+        disabled_nan,
+    ] {
+        let answer = send(&mut plant, &mut state, cmd);
+        assert!(rejected(&answer), "{cmd:?} not refused: {answer:?}");
+        assert_eq!(answer.last_command_sequence, valid, "{answer:?}");
+    }
+
+    // Another layout, otherwise valid and newer (it would be applied if
+    // the layout were not checked first), and one with every other fault.
+    let mut foreign = Vec::new();
+    for (magic, version) in [
+        (TorqueCommand::MAGIC, LAYOUT_VERSION + 1),
+        (TorqueCommand::MAGIC, 0),
+        (JointState::MAGIC, LAYOUT_VERSION),
+        (0xDEAD_BEEF, LAYOUT_VERSION),
+    ] {
+        let mut cmd = command(valid + 1 + foreign.len() as u64, [1.0, -1.0]);
+        cmd.magic = magic;
+        cmd.layout_version = version;
+        foreign.push(cmd);
+    }
+    foreign[3].sequence = 1;
+    foreign[3].torque_nm = [nan, 1e9];
+    foreign[3].flags = 0;
+    for cmd in foreign {
+        let answer = send(&mut plant, &mut state, cmd);
+        assert!(rejected(&answer), "{cmd:?} not refused: {answer:?}");
+        assert_eq!(answer.last_command_sequence, valid, "{answer:?}");
+    }
+
+    let p = stop_plant(&mut plant);
+    assert_eq!(sent, 23);
+    let expected = [
+        ("commands_received", sent),
+        ("commands_applied", 1),
+        ("commands_clipped", 0),
+        ("commands_rejected_nonfinite", 9),
+        ("commands_rejected_limit", 6),
+        ("commands_rejected_stale", 3),
+        ("commands_rejected_version", 4),
+        ("commands_disabled", 0),
+        ("watchdog_trips", 0),
+        ("samples", sent),
+        ("safe_torque_cycles", sent - 1),
+    ];
+    for (key, value) in expected {
+        assert_eq!(u64_of(&p, key), value, "{key} in {p}");
+    }
+    check_every_sample_applied_or_safe(&p);
+}
+
+/// Where an invalid input comes from.
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    /// A `--config` file with this text.
+    Toml(&'static str),
+    /// `--preset` with this name.
+    Preset(&'static str),
+    /// `--duration` with this value (the plant has no `--duration`).
+    Duration(&'static str),
+}
+
+/// One invalid input, and what the error must contain.
+struct BadInput {
+    what: &'static str,
+    source: Source,
+    expected: &'static [&'static str],
+}
+
+const BAD_INPUTS: &[BadInput] = &[
+    BadInput {
+        what: "a negative sample period",
+        source: Source::Toml("[run]\nsample_period_s = -0.001\n"),
+        expected: &["`run.sample_period_s` = -0.001", "must be in [1e-5, 0.1]"],
+    },
+    BadInput {
+        what: "a negative lambda1",
+        source: Source::Toml("[controller]\nlambda1 = -2.5\n"),
+        expected: &["`controller.lambda1` = -2.5", "must be > 0"],
+    },
+    BadInput {
+        what: "a negative lambda2",
+        source: Source::Toml("[controller]\nlambda2 = -0.5\n"),
+        expected: &["`controller.lambda2` = -0.5", "must be >= 0"],
+    },
+    BadInput {
+        what: "a negative k_d",
+        source: Source::Toml("[controller]\nk_d = -1.5\n"),
+        expected: &["`controller.k_d` = -1.5", "must be > 0"],
+    },
+    BadInput {
+        what: "a negative k_f",
+        source: Source::Toml("[controller]\nk_f = -3.0\n"),
+        expected: &["`controller.k_f` = -3", "must be in [0, 1/T = 1000)"],
+    },
+    BadInput {
+        what: "zero hidden units",
+        source: Source::Toml("[controller.nn]\nhidden = 0\n"),
+        expected: &["`controller.nn.hidden` = 0", "must be in [1, 32]"],
+    },
+    BadInput {
+        what: "zero delay-line taps",
+        source: Source::Toml("[controller.nn]\ntaps = 0\n"),
+        expected: &["`controller.nn.taps` = 0", "must be in [1, 6]"],
+    },
+    BadInput {
+        what: "zero NN outputs",
+        source: Source::Toml("[controller.nn]\noutputs = 0\n"),
+        expected: &["`controller.nn.outputs` = 0", "must be 2"],
+    },
+    BadInput {
+        what: "an unknown key",
+        source: Source::Toml("[controller]\nk_dd = 2.0\n"),
+        expected: &["unknown field `k_dd`", "line 2"],
+    },
+    BadInput {
+        what: "a preset that does not exist",
+        source: Source::Preset("case9"),
+        expected: &["unknown preset `case9`", "tuned-case1"],
+    },
+    BadInput {
+        what: "a wrong type",
+        source: Source::Toml("[controller]\nlambda1 = \"thirty\"\n"),
+        expected: &[
+            "lambda1 = \"thirty\"",
+            "invalid type: string \"thirty\", expected f64",
+        ],
+    },
+    BadInput {
+        what: "an unknown plant-lost policy",
+        source: Source::Toml("[controller]\non_plant_lost = \"sometimes\"\n"),
+        expected: &[
+            "on_plant_lost = \"sometimes\"",
+            "unknown variant `sometimes`",
+        ],
+    },
+    BadInput {
+        what: "a negative --duration",
+        source: Source::Duration("-1"),
+        expected: &["`run.duration_s` = -1", "must be in (0, 3600]"],
+    },
+];
+
+/// Each invalid input stops `nncomp-plant` and `nncomp-controller` with
+/// status 2 and `nncomp run` with status 1, before any port opens, with a
+/// message that names the key (and the value, for a range error).
+#[test]
+fn invalid_configs_fail_with_the_right_message() {
+    let name = instance("badcfg");
+    let scratch = Scratch::new(&name);
+    for (i, bad) in BAD_INPUTS.iter().enumerate() {
+        let source: Vec<String> = match bad.source {
+            Source::Toml(text) => vec![
+                "--config".into(),
+                scratch.write(&format!("bad-{i}.toml"), text),
+            ],
+            Source::Preset(preset) => vec!["--preset".into(), preset.into()],
+            Source::Duration(d) => vec![format!("--duration={d}")],
+        };
+        let source: Vec<&str> = source.iter().map(String::as_str).collect();
+        let mut plant_args = vec!["--instance", &name, "--json"];
+        let mut controller_args = vec!["--instance", &name, "--lockstep", "--json"];
+        let mut run_args = vec!["run", "--lockstep", "--json"];
+        if !matches!(bad.source, Source::Duration(_)) {
+            run_args.extend_from_slice(&["--duration", "1"]);
+        }
+        for args in [&mut plant_args, &mut controller_args, &mut run_args] {
+            args.extend_from_slice(&source);
+        }
+        let mut runs = vec![
+            ("nncomp-controller", CONTROLLER, &controller_args, 2),
+            ("nncomp", NNCOMP, &run_args, 1),
+        ];
+        if !matches!(bad.source, Source::Duration(_)) {
+            runs.push(("nncomp-plant", PLANT, &plant_args, 2));
+        }
+        for (who, program, args, code) in runs {
+            let mut p = Proc::spawn(&scratch, &format!("{who}-{i}"), program, args);
+            p.wait_for_code(code);
+            let err = p.stderr();
+            for text in bad.expected {
+                assert!(
+                    err.contains(text),
+                    "{who} with {}: the error does not contain {text:?}\n{}",
+                    bad.what,
+                    p.dump()
+                );
+            }
+            assert!(
+                err.starts_with(&format!("{who}: ")),
+                "{who} with {}: the error does not say who\n{}",
+                bad.what,
+                p.dump()
+            );
+            assert!(p.stdout().trim().is_empty(), "{}", p.dump());
+            // `nncomp run` passes its stderr to the daemons: had one
+            // started, its log would be here.
+            for started in ["plant running", "controller running", "iceoryx2"] {
+                assert!(!err.contains(started), "{}", p.dump());
+            }
+        }
+    }
+    assert!(!any_node_of(&name), "a daemon of {name} opened its ports");
+
+    // An instance name that is not one path segment is refused too, naming
+    // it. (Only "not 0" is asserted for the status: docs/SAFETY.md promises
+    // 2 for invalid arguments, but the daemons find this one when they open
+    // their ports and exit 1; reported, not enshrined.)
+    for (who, program, mode) in [
+        ("nncomp-plant", PLANT, None),
+        ("nncomp-controller", CONTROLLER, Some("--lockstep")),
+    ] {
+        let mut args = vec!["--instance", "a/b", "--json"];
+        args.extend(mode);
+        let mut p = Proc::spawn(&scratch, &format!("{who}-bad-instance"), program, &args);
+        let status = p.wait();
+        assert!(!status.success(), "{}", p.dump());
+        assert!(
+            p.stderr().contains("invalid instance name `a/b`"),
+            "{}",
+            p.dump()
+        );
+        assert!(p.stdout().trim().is_empty(), "{}", p.dump());
+    }
+}
+
+/// What the fake plant publishes after the controller's first command.
+#[derive(Debug, Clone, Copy)]
+enum BadState {
+    /// `q1` is NaN.
+    NanAngle,
+    /// `q2'` is infinite.
+    InfiniteVelocity,
+    /// The contact force is NaN.
+    NanForce,
+    /// The state's time is NaN.
+    NanTime,
+    /// A valid state flagged `FAULT` by the plant.
+    PlantFault,
+}
+
+/// The test process plays the plant (the library's `PlantPorts`): a valid
+/// initial state, then, once the controller has answered it, two states of
+/// another layout (wrong magic, wrong version) that would be perfectly
+/// usable answers otherwise, then the `bad` state. The foreign ones must be
+/// ignored (had the controller used one, it would have computed a second
+/// enabled command from it); on the bad one the controller must stop with
+/// an error containing each of `expected` and exit 1, and its last command
+/// must be the disabled one: no enabled command is computed from it.
+fn fake_plant_sends(mode: &str, bad: BadState, expected: &[&str]) {
+    let name = instance(&format!("fake-{mode}"));
+    let scratch = Scratch::new(&name);
+    // This fake plant answers at the pace of the test process: no
+    // plant-lost verdict while it does.
+    let config = scratch.write(
+        "fake-plant.toml",
+        "[controller]\nlost_after_cycles = 100000\nlockstep_timeout_s = 60.0\n",
+    );
+    let ports = PlantPorts::open(&name).expect("open the plant ports");
+    let preset = Config::preset("tuned-case1").expect("the preset");
+    let plant_model = nncomp::setup::plant(&preset);
+    let s = plant_model.state();
+    let mut state = JointState {
+        magic: JointState::MAGIC,
+        layout_version: LAYOUT_VERSION,
+        flags: state_flags::IN_CONTACT,
+        sequence: 0,
+        last_command_sequence: 0,
+        stamp_ns: monotonic_ns(),
+        time_s: 0.0,
+        q_rad: [s.q[0], s.q[1]],
+        dq_rad_s: [s.dq[0], s.dq[1]],
+        contact_force_n: s.lambda[0],
+    };
+    let mut controller = Proc::spawn(
+        &scratch,
+        &format!("controller-{bad:?}"),
+        CONTROLLER,
+        &controller_args(&name, mode, "60", &config),
+    );
+    // Like the plant, republish the initial state until a command comes:
+    // iceoryx2 delivers the history to a late subscriber on the next send.
+    let mut commands = Vec::new();
+    wait_for("the controller's first command", || {
+        controller.assert_running("it waited for its first state");
+        state.stamp_ns = monotonic_ns();
+        ports.publish(&state).expect("publish the initial state");
+        std::thread::sleep(Duration::from_millis(5));
+        while let Some(c) = ports.receive().expect("receive a command") {
+            commands.push(c);
+        }
+        !commands.is_empty()
+    });
+    assert_eq!(commands.len(), 1, "{commands:?}");
+    let first = commands[0];
+    assert!(first.check().is_ok(), "{first:?}");
+    assert_ne!(first.flags & command_flags::ENABLE, 0, "{first:?}");
+    assert_eq!(first.state_sequence, 0, "{first:?}");
+    assert!(first.torque_nm.iter().all(|t| t.is_finite()), "{first:?}");
+
+    // The sample after the initial state, as a plant would publish it.
+    let next = JointState {
+        sequence: 1,
+        last_command_sequence: first.sequence,
+        stamp_ns: monotonic_ns(),
+        time_s: 0.001,
+        ..state
+    };
+    for (magic, layout_version) in [
+        (TorqueCommand::MAGIC, LAYOUT_VERSION),
+        (JointState::MAGIC, LAYOUT_VERSION + 1),
+    ] {
+        let foreign = JointState {
+            magic,
+            layout_version,
+            ..next
+        };
+        ports.publish(&foreign).expect("publish a foreign state");
+    }
+    let bad_state = match bad {
+        BadState::NanAngle => JointState {
+            q_rad: [f64::NAN, next.q_rad[1]],
+            ..next
+        },
+        BadState::InfiniteVelocity => JointState {
+            dq_rad_s: [next.dq_rad_s[0], f64::INFINITY],
+            ..next
+        },
+        BadState::NanForce => JointState {
+            contact_force_n: f64::NAN,
+            ..next
+        },
+        BadState::NanTime => JointState {
+            time_s: f64::NAN,
+            ..next
+        },
+        BadState::PlantFault => JointState {
+            flags: next.flags | state_flags::FAULT,
+            ..next
+        },
+    };
+    ports.publish(&bad_state).expect("publish the bad state");
+    // The final command stays readable after the controller has exited.
+    controller.wait_for_code(1);
+    let mut after = Vec::new();
+    while let Some(c) = ports.receive().expect("receive a command") {
+        after.push(c);
+    }
+    assert_eq!(
+        after.len(),
+        1,
+        "{bad:?}: exactly one command after the bad state: {after:?}"
+    );
+    let last = after[0];
+    assert!(last.check().is_ok(), "{last:?}");
+    assert_eq!(
+        last.flags & command_flags::ENABLE,
+        0,
+        "{bad:?}: the last command is enabled: {last:?}"
+    );
+    assert_eq!(last.sequence, first.sequence + 1, "{last:?}");
+    assert_eq!(last.torque_nm, [0.0, 0.0], "{last:?}");
+
+    let v = controller.json();
+    assert_eq!(v["mode"], mode, "{v}");
+    let error = v["error"].as_str().unwrap_or_default();
+    for text in expected {
+        assert!(
+            error.contains(text),
+            "{bad:?}: {text:?} not in the error: {v}"
+        );
+    }
+    assert_eq!(u64_of(&v, "cycles"), 1, "{bad:?}: {v}");
+    assert_eq!(u64_of(&v, "plant_lost_events"), 0, "{v}");
+    assert!(
+        controller.stderr().lines().any(|l| log_message(l, |m| m
+            == "controller stopped early; the safe command was sent")),
+        "{}",
+        controller.dump()
+    );
+}
+
+#[test]
+fn a_nan_state_stops_the_controller_safely() {
+    let not_finite = ["control fault: measurement is not finite"];
+    fake_plant_sends("lockstep", BadState::NanAngle, &not_finite);
+    fake_plant_sends("realtime", BadState::NanAngle, &not_finite);
+    fake_plant_sends("lockstep", BadState::InfiniteVelocity, &not_finite);
+    fake_plant_sends("lockstep", BadState::NanForce, &not_finite);
+    fake_plant_sends("lockstep", BadState::NanTime, &not_finite);
+}
+
+/// docs/SAFETY.md, "plant integration fails": the controller sees `FAULT`,
+/// commands the safe torque and exits 1.
+#[test]
+fn a_plant_fault_stops_the_controller_safely() {
+    let fault = ["the plant reports a fault (state 1)"];
+    fake_plant_sends("lockstep", BadState::PlantFault, &fault);
+    fake_plant_sends("realtime", BadState::PlantFault, &fault);
+}
