@@ -95,8 +95,8 @@ pub struct Config {
     pub trajectory: SineTrajectory,
 }
 
-/// `[run]`: duration and sampling.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// `[run]`: duration, sampling and logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
     /// Simulated duration in s. Default 12 (the paper's figures). Range (0, 3600].
@@ -104,6 +104,9 @@ pub struct RunConfig {
     /// Sample period `T` of the controller and of the plant's zero-order hold
     /// in s. Default 0.001. Range [1e-5, 0.1].
     pub sample_period_s: f64,
+    /// Log filter of the daemons when `RUST_LOG` is not set, in `RUST_LOG`
+    /// syntax (`info`, `warn`, `nncomp=debug,iceoryx2=warn`). Default `info`.
+    pub log_level: String,
 }
 
 impl Default for RunConfig {
@@ -111,6 +114,7 @@ impl Default for RunConfig {
         Self {
             duration_s: 12.0,
             sample_period_s: 0.001,
+            log_level: "info".to_owned(),
         }
     }
 }
@@ -368,6 +372,14 @@ impl Config {
             run.sample_period_s,
             (1e-5..=0.1).contains(&run.sample_period_s),
             "must be in [1e-5, 0.1]",
+        )?;
+
+        let filter_ok = tracing_subscriber::EnvFilter::try_new(&run.log_level).is_ok();
+        check(
+            "run.log_level",
+            format!("\"{}\"", run.log_level),
+            filter_ok,
+            "is not a log filter (e.g. \"info\", \"nncomp=debug\")",
         )?;
 
         let robot = &self.robot;

@@ -225,6 +225,8 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     last_log_ns: u64,
     /// Misses not yet reported by a (rate-limited) warning.
     misses_unreported: u64,
+    /// The NN's freeze has been logged.
+    nn_freeze_reported: bool,
     last_miss_warning_ns: Option<u64>,
 }
 
@@ -280,6 +282,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             round_trip_seen: 0,
             last_log_ns: now,
             misses_unreported: 0,
+            nn_freeze_reported: false,
             last_miss_warning_ns: None,
         }
     }
@@ -643,6 +646,15 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         self.command_sequence += 1;
         let stamp_ns = monotonic_ns();
         let nn_active = self.law.compensator().is_some() && self.law.nn_frozen().is_none();
+        if let (Some(reason), false) = (self.law.nn_frozen(), self.nn_freeze_reported) {
+            self.nn_freeze_reported = true;
+            tracing::warn!(
+                reason = ?reason,
+                weight_norm = self.law.nn_weight_norm(),
+                t_s = state.time_s,
+                "NN frozen: its output is zero from now on; the model-based law goes on"
+            );
+        }
         let command = TorqueCommand {
             magic: TorqueCommand::MAGIC,
             layout_version: LAYOUT_VERSION,

@@ -110,9 +110,12 @@ pub struct ControllerArgs {
 }
 
 /// Sends `tracing` (and iceoryx2's log, through its `tracing` feature) to
-/// stderr in the chosen format; `RUST_LOG` picks the level (default `info`).
-pub fn init_logging(format: LogFormat) {
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+/// stderr in the chosen format; `RUST_LOG` picks the level, else
+/// `run.log_level` of the config (`level`).
+pub fn init_logging(format: LogFormat, level: &str) {
+    let filter = EnvFilter::try_from_default_env()
+        .or_else(|_| EnvFilter::try_new(level))
+        .unwrap_or_else(|_| EnvFilter::new("info"));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr);
@@ -152,7 +155,6 @@ pub struct PlantSummary {
 /// `nncomp-plant`: runs until SIGINT/SIGTERM; exit 0 after a clean stop,
 /// 1 after a fault, 2 for bad arguments or configuration.
 pub fn plant_main(args: PlantArgs) -> ExitCode {
-    init_logging(args.common.log_format);
     let stop = match signals::install() {
         Ok(stop) => stop,
         Err(e) => return fail(2, "nncomp-plant", &e),
@@ -161,6 +163,7 @@ pub fn plant_main(args: PlantArgs) -> ExitCode {
         Ok(c) => c,
         Err(e) => return fail(2, "nncomp-plant", &e),
     };
+    init_logging(args.common.log_format, &config.run.log_level);
     let p = &config.plant;
     let settings = PlantLoopSettings {
         clocking: match args.clock {
@@ -283,7 +286,6 @@ impl TimingSummary {
 /// `nncomp-controller`: runs the configured duration (or until a signal)
 /// and exits 0; 1 after a fault or a lost plant, 2 for bad input.
 pub fn controller_main(args: ControllerArgs) -> ExitCode {
-    init_logging(args.common.log_format);
     let stop = match signals::install() {
         Ok(stop) => stop,
         Err(e) => return fail(2, "nncomp-controller", &e),
@@ -302,6 +304,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Ok(config) => config,
         Err(e) => return fail(2, "nncomp-controller", &e.to_string()),
     };
+    init_logging(args.common.log_format, &config.run.log_level);
     let mode = if args.lockstep {
         Mode::Lockstep
     } else {
