@@ -450,14 +450,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             let Some(first) = self.answer_or_lost(stop)? else {
                 return Ok(());
             };
-            self.pending = Some(first);
-            let s = &self.settings;
-            self.schedule = Some(DeadlineSchedule::new(
-                self.clock.now_ns(),
-                s.period_ns,
-                s.budget_ns,
-                s.lost_after,
-            ));
+            self.start_schedule(first);
         }
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
             let Some(mut schedule) = self.schedule else {
@@ -508,15 +501,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                             skipped_periods: self.counters.skipped_periods,
                             ..DeadlineCounts::default()
                         };
-                        self.pending = Some(state);
-                        let s = &self.settings;
-                        self.schedule = Some(DeadlineSchedule::new(
-                            self.clock.now_ns(),
-                            s.period_ns,
-                            s.budget_ns,
-                            s.lost_after,
-                        ));
-                        self.previous_release_ns = None;
+                        self.start_schedule(state);
                     }
                     None => return Ok(()),
                 }
@@ -565,6 +550,19 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                 Err(e) => return Err(e),
             }
         }
+    }
+
+    /// Starts a deadline schedule now, with `first` as the first cycle's state.
+    fn start_schedule(&mut self, first: JointState) {
+        self.pending = Some(first);
+        let s = &self.settings;
+        self.schedule = Some(DeadlineSchedule::new(
+            self.clock.now_ns(),
+            s.period_ns,
+            s.budget_ns,
+            s.lost_after,
+        ));
+        self.previous_release_ns = None;
     }
 
     /// Sleeps to `deadline`; with a spin margin, sleeps to `deadline -
