@@ -344,10 +344,8 @@ mod observe {
     use std::thread::JoinHandle;
     use std::time::Duration;
 
-    use iceoryx2::port::subscriber::Subscriber;
-    use iceoryx2::prelude::*;
-    use nncomp::transport::{Svc, MAX_STATE_PUBLISHERS, MAX_SUBSCRIBERS, STATE_BUFFER};
-    use nncomp::wire::{self, JointState};
+    use nncomp::transport::StateMonitorPorts;
+    use nncomp::wire::JointState;
 
     use super::support::HANG;
 
@@ -382,35 +380,6 @@ mod observe {
         thread: Option<JoinHandle<()>>,
     }
 
-    type StateSubscriber = Subscriber<Svc, JointState, ()>;
-
-    fn subscribe(instance: &str) -> Result<(Node<Svc>, StateSubscriber), String> {
-        let names = wire::service_names(instance)?;
-        let node_name = NodeName::new(&format!("nncomp-observer-{instance}"))
-            .map_err(|e| format!("node name: {e:?}"))?;
-        let node = NodeBuilder::new()
-            .name(&node_name)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
-            .map_err(|e| format!("node: {e:?}"))?;
-        let service_name =
-            ServiceName::new(&names.joint_state).map_err(|e| format!("service name: {e:?}"))?;
-        let subscriber = node
-            .service_builder(&service_name)
-            .publish_subscribe::<JointState>()
-            .max_publishers(MAX_STATE_PUBLISHERS)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .subscriber_max_buffer_size(STATE_BUFFER)
-            .history_size(1)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| format!("service {}: {e:?}", names.joint_state))?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| format!("subscriber: {e:?}"))?;
-        Ok((node, subscriber))
-    }
-
     impl StateObserver {
         /// Subscribes (returns once the subscriber exists) and starts
         /// recording in phase 0.
@@ -423,10 +392,10 @@ mod observe {
                 let (stop, phase, shared) = (stop.clone(), phase.clone(), shared.clone());
                 let instance = instance.to_owned();
                 std::thread::spawn(move || {
-                    let (node, subscriber) = match subscribe(&instance) {
+                    let subscriber = match StateMonitorPorts::open(&instance) {
                         Ok(ports) => ports,
                         Err(e) => {
-                            let _ = ready_tx.send(Err(e));
+                            let _ = ready_tx.send(Err(e.to_string()));
                             return;
                         }
                     };
@@ -435,9 +404,9 @@ mod observe {
                     while !stop.load(Ordering::SeqCst) {
                         let failure = loop {
                             match subscriber.receive() {
-                                Ok(Some(sample)) => batch.push(Seen {
+                                Ok(Some(state)) => batch.push(Seen {
                                     phase: phase.load(Ordering::SeqCst),
-                                    state: *sample,
+                                    state,
                                 }),
                                 Ok(None) => break None,
                                 Err(e) => break Some(format!("receive: {e:?}")),
@@ -453,7 +422,6 @@ mod observe {
                         std::thread::sleep(Duration::from_micros(200));
                     }
                     drop(subscriber);
-                    drop(node);
                 })
             };
             match ready_rx.recv_timeout(HANG) {

@@ -411,6 +411,42 @@ impl MonitorPorts {
     }
 }
 
+/// A watcher of the joint states: receives them, never publishes, and
+/// opens the service with the contract's own settings (tools and tests that
+/// observe a plant).
+pub struct StateMonitorPorts {
+    states: Subscriber<Svc, JointState, ()>,
+    _node: Node<Svc>,
+}
+
+impl StateMonitorPorts {
+    /// Attaches to the joint states of `instance`.
+    pub fn open(instance: &str) -> Result<Self, TransportError> {
+        let names = wire::service_names(instance).map_err(|detail| TransportError::Setup {
+            what: "instance name".into(),
+            detail,
+        })?;
+        let node = node("state-monitor", instance)?;
+        let states = state_service(&node, &names)?
+            .subscriber_builder()
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.joint_state)))?;
+        Ok(Self {
+            states,
+            _node: node,
+        })
+    }
+
+    /// The next joint state, oldest first, if any.
+    pub fn receive(&self) -> Result<Option<JointState>, TransportError> {
+        Ok(self
+            .states
+            .receive()
+            .map_err(TransportError::Receive)?
+            .map(|sample| *sample))
+    }
+}
+
 /// Whether a live node of `role` serves `instance` (by iceoryx2's node
 /// list and file-lock liveness). Not real-time safe: it reads the file
 /// system. Dead nodes found on the way are cleaned up.
