@@ -1,12 +1,24 @@
 //! Soak: ten minutes (SOAK_SECONDS) of real-time running under `stress-ng`
-//! CPU and memory load, with the real-time settings of deploy/example.toml.
-//! Reports deadline misses, skipped periods, watchdog trips and the worst
-//! lateness. Prints numbers; asserts nothing.
+//! CPU and memory load, with deploy/example.toml as the config (its
+//! duration replaced, and `controller.on_plant_lost` set to SOAK_ON_PLANT_LOST,
+//! default `wait`, so that a stall of the machine does not end the soak).
+//! Reports deadline misses, skipped periods, plant-lost events, watchdog
+//! trips and the worst lateness. Prints numbers; asserts nothing.
 //!
 //! `cargo bench --bench soak` (as root; needs `stress-ng`, Debian package
 //! of the same name).
 
 use std::process::{Command, Stdio};
+
+/// Sets `[section] key = value` in `table`, making the section if needed.
+fn set(table: &mut toml::Table, section: &str, key: &str, value: toml::Value) {
+    table
+        .entry(section)
+        .or_insert_with(|| toml::Table::new().into())
+        .as_table_mut()
+        .expect("a table")
+        .insert(key.into(), value);
+}
 
 fn main() {
     let seconds: u64 = std::env::var("SOAK_SECONDS")
@@ -16,15 +28,20 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("nncomp-soak-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let config = dir.join("soak.toml");
-    std::fs::write(
-        &config,
-        format!(
-            "[run]\nduration_s = {seconds}.0\n\
-             [plant.realtime]\nmlockall = true\nfifo_priority = 79\ncpu_affinity = [0]\n\
-             [controller.realtime]\nmlockall = true\nfifo_priority = 80\ncpu_affinity = [1]\ncpu_dma_latency_zero = true\n"
-        ),
-    )
-    .expect("config");
+    let on_plant_lost = std::env::var("SOAK_ON_PLANT_LOST").unwrap_or_else(|_| "wait".into());
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/example.toml");
+    let mut table: toml::Table = std::fs::read_to_string(example)
+        .expect("deploy/example.toml")
+        .parse()
+        .expect("deploy/example.toml is TOML");
+    set(&mut table, "run", "duration_s", (seconds as f64).into());
+    set(
+        &mut table,
+        "controller",
+        "on_plant_lost",
+        on_plant_lost.clone().into(),
+    );
+    std::fs::write(&config, table.to_string()).expect("config");
     let mut stress = match Command::new("stress-ng")
         .args(["--cpu", "2", "--vm", "1", "--vm-bytes", "512M", "--timeout"])
         .arg(format!("{}s", seconds + 30))
@@ -55,11 +72,19 @@ fn main() {
         }
     };
     let t = &v["timing"];
-    println!("soak: {seconds} s real time under stress-ng --cpu 2 --vm 1 (512 MiB), FIFO 80/79, mlockall, CPUs 1/0");
-    println!("  cycles {} of {}", v["cycles"], seconds * 1000);
     println!(
-        "  deadline misses {}, skipped periods {}, stale states {}",
-        t["deadline_misses"], t["skipped_periods"], t["stale_states"]
+        "soak: {seconds} s real time under stress-ng --cpu 2 --vm 1 (512 MiB), deploy/example.toml, on_plant_lost = {on_plant_lost}"
+    );
+    println!("  realtime in force: {}", v["realtime"]);
+    println!(
+        "  cycles {} of {}, plant lost {} times",
+        v["cycles"],
+        seconds * 1000,
+        v["plant_lost_events"]
+    );
+    println!(
+        "  deadline misses {}, skipped periods {}, stale states {}, warm-ups {}",
+        t["deadline_misses"], t["skipped_periods"], t["stale_states"], t["warm_ups"]
     );
     println!(
         "  plant: watchdog trips {}, safe-torque samples {}",

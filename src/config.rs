@@ -193,6 +193,13 @@ pub struct ControllerConfig {
     /// Deadline budget (wake-up lateness + execution) in us; 0 means one
     /// sample period. Default 0.
     pub budget_us: u32,
+    /// Cache warm-up, us before each deadline; 0 = off. The controller wakes
+    /// this long before the deadline, runs the law once on the last state in
+    /// a scratch copy and touches the transport's ports, then waits for the
+    /// deadline (sleeping, or spinning its last `realtime.spin_margin_us`),
+    /// so that the cycle itself finds code and data in the caches
+    /// (docs/PERFORMANCE.md measures it). Default 0. Range [0, 500].
+    pub warm_up_us: u32,
     /// When the plant is lost: `exit` (status 1, default) or `wait` for it.
     pub on_plant_lost: OnPlantLost,
     /// When a lost plant returns: `reset` the integrators and the NN
@@ -221,6 +228,7 @@ impl Default for ControllerConfig {
             lockstep_timeout_s: 2.0,
             log_interval_s: 1.0,
             budget_us: 0,
+            warm_up_us: 0,
             on_plant_lost: OnPlantLost::Exit,
             on_plant_return: OnPlantReturn::Reset,
             max_position_error_m: 0.5,
@@ -440,6 +448,12 @@ impl Config {
 
         let c = &self.controller;
         check_realtime("controller.realtime", &c.realtime)?;
+        check(
+            "controller.warm_up_us",
+            c.warm_up_us,
+            c.warm_up_us <= 500,
+            "must be in [0, 500]",
+        )?;
         check(
             "controller.max_position_error_m",
             c.max_position_error_m,
@@ -759,6 +773,7 @@ mod tests {
                 "[plant.realtime]\nspin_margin_us = 900\n",
                 "plant.realtime.spin_margin_us",
             ),
+            ("[controller]\nwarm_up_us = 800\n", "controller.warm_up_us"),
         ] {
             let err = Config::from_toml(text).unwrap_err().to_string();
             assert!(err.contains(key), "{text}: {err}");
@@ -793,6 +808,15 @@ mod tests {
         assert_eq!(c.controller.nominal.m12, 0.0, "Case 2 nominal kept");
         assert_eq!(c.controller.k_f, 100.0, "tuned gain kept");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn the_deploy_example_is_a_valid_overlay() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/example.toml");
+        let c = Config::layered("tuned-case1", Some(&path)).expect("deploy/example.toml");
+        assert_eq!(c.controller.warm_up_us, 50);
+        assert_eq!(c.controller.realtime.fifo_priority, 80);
+        assert_eq!(c.plant.realtime.cpu_affinity, vec![0]);
     }
 
     #[test]

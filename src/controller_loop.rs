@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::control_law::{ControlFault, Measurement};
 use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
-use crate::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness};
+use crate::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness, Wakeups};
 use crate::rt::stats::{CycleHistograms, CycleTiming};
 use crate::setup::FiveBarLaw;
 use crate::sim::{SimRun, Tracker};
@@ -87,6 +87,8 @@ pub struct ControllerSettings {
     pub budget_ns: u64,
     /// Sleep until this long before a deadline, then spin to it (0: off), ns.
     pub spin_margin_ns: u64,
+    /// Wake this long before a deadline to warm the caches (0: off), ns.
+    pub warm_up_ns: u64,
     /// Stale cycles in a row (real time) after which the plant is lost.
     pub lost_after: u32,
     /// How long a lockstep cycle waits for the plant before it is lost, ns.
@@ -117,6 +119,7 @@ impl ControllerSettings {
                 u64::from(c.budget_us) * 1000
             },
             spin_margin_ns: u64::from(c.realtime.spin_margin_us) * 1000,
+            warm_up_ns: u64::from(c.warm_up_us) * 1000,
             lost_after: c.lost_after_cycles,
             lockstep_timeout_ns: (c.lockstep_timeout_s * 1e9) as u64,
             log_interval_ns: (c.log_interval_s * 1e9) as u64,
@@ -146,6 +149,8 @@ pub struct ControllerCounters {
     pub plant_lost_events: u64,
     /// Own commands the plant reported refused (`COMMAND_REJECTED`).
     pub commands_refused: u64,
+    /// Cycles that a warm-up ran before (`controller.warm_up_us`).
+    pub warm_ups: u64,
 }
 
 /// Why the controller stopped on its own.
@@ -203,6 +208,10 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     config: &'a Config,
     clock: C,
     law: FiveBarLaw,
+    /// The law's copy that the warm-up runs; its results are thrown away.
+    scratch_law: FiveBarLaw,
+    /// The last cycle's measurement, for the warm-up.
+    last_measurement: Option<Measurement<2, 1>>,
     ports: ControllerPorts,
     settings: ControllerSettings,
     tracker: Tracker,
@@ -256,7 +265,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         Self {
             config,
             clock,
+            scratch_law: law.clone(),
             law,
+            last_measurement: None,
             ports,
             tracker: Tracker::new(
                 settings.window_from_s,
@@ -565,18 +576,39 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         self.previous_release_ns = None;
     }
 
-    /// Sleeps to `deadline`; with a spin margin, sleeps to `deadline -
-    /// margin` and spins the rest (the wake-up itself costs tens of us on
-    /// virtual machines).
-    fn sleep_until(&self, deadline: u64) {
-        let margin = self.settings.spin_margin_ns;
-        if margin == 0 {
-            self.clock.sleep_until_ns(deadline);
-            return;
+    /// Waits for `deadline` ([`Wakeups`]): with a warm-up, first sleeps to
+    /// its time and warms the caches; then sleeps to the deadline, or with a
+    /// spin margin to `deadline - margin` and spins the rest (the wake-up
+    /// itself costs tens of us on virtual machines).
+    fn sleep_until(&mut self, deadline: u64) {
+        let s = &self.settings;
+        let wakeups = Wakeups::before(deadline, s.warm_up_ns, s.spin_margin_ns);
+        if let Some(at) = wakeups.warm_up_at_ns {
+            self.clock.sleep_until_ns(at);
+            self.warm_up();
         }
-        self.clock.sleep_until_ns(deadline.saturating_sub(margin));
+        self.clock.sleep_until_ns(wakeups.sleep_to_ns);
         while self.clock.now_ns() < deadline {
             std::hint::spin_loop();
+        }
+    }
+
+    /// Touches what the next cycle will touch, so that it finds it in the
+    /// caches: after a 1 ms sleep the law alone runs 1.6-2x slower at the
+    /// median and 4-6x at p99 than back to back (benches/jitter.rs). Runs the law on
+    /// the last measurement in a scratch copy (no effect on the real law)
+    /// and lets the ports touch their queues without taking or sending
+    /// anything. Allocation-free.
+    fn warm_up(&mut self) {
+        self.ports.warm_up();
+        if let Some(meas) = self.last_measurement {
+            self.scratch_law.clone_from(&self.law);
+            let desired = self
+                .config
+                .trajectory
+                .at(meas.t_s + self.config.run.sample_period_s);
+            let _ = std::hint::black_box(self.scratch_law.update(&meas, &desired));
+            self.counters.warm_ups += 1;
         }
     }
 
@@ -617,6 +649,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         lateness: Option<u64>,
     ) -> Result<(), ControllerError> {
         let lateness_ns = lateness.unwrap_or(0);
+        let in_hand_ns = self.clock.now_ns();
         let read_ns = monotonic_ns();
         self.last_state_sequence = Some(state.sequence);
         if state.flags & crate::wire::state_flags::COMMAND_REJECTED != 0
@@ -640,7 +673,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             lambda: nalgebra::Vector1::new(state.contact_force_n),
         };
         let desired = self.config.trajectory.at(state.time_s);
+        self.last_measurement = Some(meas);
         let out = self.law.update(&meas, &desired)?;
+        let computed_ns = self.clock.now_ns();
         self.command_sequence += 1;
         let stamp_ns = monotonic_ns();
         let nn_active = self.law.compensator().is_some() && self.law.nn_frozen().is_none();
@@ -668,8 +703,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             torque_nm: [out.u[0], out.u[1]],
         };
         self.ports.publish(&command)?;
+        let published_ns = self.clock.now_ns();
         self.sent.remember(command.sequence, stamp_ns);
-        let execution = self.clock.now_ns().saturating_sub(release_ns);
+        let execution = published_ns.saturating_sub(release_ns);
         let sample = self
             .tracker
             .add(state.time_s, &desired, state.contact_force_n, &out);
@@ -715,6 +751,12 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             }
             h.execution.record_ns(execution);
             h.state_age.record_ns(age);
+            h.phase_receive
+                .record_ns(in_hand_ns.saturating_sub(release_ns));
+            h.phase_law
+                .record_ns(computed_ns.saturating_sub(in_hand_ns));
+            h.phase_publish
+                .record_ns(published_ns.saturating_sub(computed_ns));
         });
         if let Some(rt) = round_trip {
             self.record(|h| h.round_trip.record_ns(rt));
@@ -742,6 +784,9 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             execution_p50_us = t.execution_us.p50,
             execution_p99_us = t.execution_us.p99,
             execution_max_us = t.execution_us.max,
+            exec_receive_p99_us = t.execution_phases.receive_us.p99,
+            exec_law_p99_us = t.execution_phases.law_us.p99,
+            exec_publish_p99_us = t.execution_phases.publish_us.p99,
             state_age_p50_us = t.state_age_us.p50,
             round_trip_p50_us = t.round_trip_us.p50,
             round_trip_p99_us = t.round_trip_us.p99,

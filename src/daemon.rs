@@ -270,6 +270,8 @@ pub struct TimingSummary {
     pub skipped_periods: u64,
     /// Cycles without a new state.
     pub stale_states: u64,
+    /// Cycles that a cache warm-up ran before (`controller.warm_up_us`).
+    pub warm_ups: u64,
 }
 
 impl TimingSummary {
@@ -279,6 +281,7 @@ impl TimingSummary {
             deadline_misses: c.deadline_misses,
             skipped_periods: c.skipped_periods,
             stale_states: c.states_stale,
+            warm_ups: c.warm_ups,
         }
     }
 }

@@ -110,6 +110,9 @@ pub fn timing_table(t: &crate::rt::stats::CycleTiming) -> String {
         ("state age", &t.state_age_us),
         ("round trip", &t.round_trip_us),
         ("period", &t.period_us),
+        ("  exec: receive", &t.execution_phases.receive_us),
+        ("  exec: law", &t.execution_phases.law_us),
+        ("  exec: publish", &t.execution_phases.publish_us),
     ] {
         let _ = writeln!(
             out,

@@ -1,20 +1,17 @@
 //! `nncomp sim` as a user runs it: the JSON keys, the table, the files it
 //! writes, and the errors for bad input.
 
+mod support;
+
 use std::process::Command;
 
+use support::{instance, Scratch, NNCOMP};
+
 fn nncomp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_nncomp"))
+    Command::new(NNCOMP)
         .args(args)
         .output()
         .expect("nncomp runs")
-}
-
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("nncomp-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir
 }
 
 #[test]
@@ -88,9 +85,9 @@ fn table_is_printed_without_json() {
 
 #[test]
 fn csv_and_figures_are_written() {
-    let dir = temp_dir("files");
-    let csv = dir.join("run.csv");
-    let plots = dir.join("figs");
+    let scratch = Scratch::new(&instance("files"));
+    let csv = scratch.path("run.csv");
+    let plots = scratch.path("figs");
     let out = nncomp(&[
         "sim",
         "--duration",
@@ -120,7 +117,6 @@ fn csv_and_figures_are_written() {
         );
         assert!(svg.contains("t [s]"), "{fig} has no x axis label");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -136,10 +132,9 @@ fn unknown_preset_fails_and_lists_the_presets() {
 
 #[test]
 fn bad_config_file_names_the_key_and_value() {
-    let dir = temp_dir("badcfg");
-    let path = dir.join("bad.toml");
-    std::fs::write(&path, "[controller.nn]\ngamma1 = -2.0\n").unwrap();
-    let out = nncomp(&["sim", "--config", path.to_str().unwrap()]);
+    let scratch = Scratch::new(&instance("badcfg"));
+    let path = scratch.write("bad.toml", "[controller.nn]\ngamma1 = -2.0\n");
+    let out = nncomp(&["sim", "--config", &path]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -147,15 +142,14 @@ fn bad_config_file_names_the_key_and_value() {
         "{err}"
     );
 
-    std::fs::write(&path, "[plant]\nsubstepz = 3\n").unwrap();
-    let out = nncomp(&["sim", "--config", path.to_str().unwrap()]);
+    scratch.write("bad.toml", "[plant]\nsubstepz = 3\n");
+    let out = nncomp(&["sim", "--config", &path]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("substepz") && err.contains("bad.toml"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -19,323 +19,7 @@
 //! library's ports (`ControllerPorts` as a foreign controller,
 //! `PlantPorts` as a fake plant).
 
-mod support {
-    use std::fs::File;
-    use std::os::unix::process::ExitStatusExt;
-    use std::path::PathBuf;
-    use std::process::{Child, Command, ExitStatus, Stdio};
-    use std::sync::atomic::{AtomicU32, Ordering};
-    use std::time::{Duration, Instant};
-
-    use serde_json::Value;
-
-    pub const NNCOMP: &str = env!("CARGO_BIN_EXE_nncomp");
-    pub const PLANT: &str = env!("CARGO_BIN_EXE_nncomp-plant");
-    pub const CONTROLLER: &str = env!("CARGO_BIN_EXE_nncomp-controller");
-
-    /// Upper bound for anything to happen: only there so that a hang fails
-    /// the test instead of blocking it forever. Not a timing assertion.
-    pub const HANG: Duration = Duration::from_secs(60);
-
-    /// Where iceoryx2 (default configuration) keeps one directory per node.
-    pub const ICEORYX2_NODES: &str = "/tmp/iceoryx2/nodes";
-
-    /// A unique instance name: test process id, a counter, the clock's
-    /// nanoseconds (against pid reuse across runs) and a short label.
-    pub fn instance(label: &str) -> String {
-        static COUNTER: AtomicU32 = AtomicU32::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.subsec_nanos())
-            .unwrap_or(0);
-        let name = format!("f-{}-{n}-{nanos}-{label}", std::process::id());
-        assert!(name.len() <= 64, "instance name too long: {name}");
-        name
-    }
-
-    /// A scratch directory for one test: stdout/stderr files, configs. Kept
-    /// when the test fails, removed when it passes.
-    pub struct Scratch(PathBuf);
-
-    impl Scratch {
-        pub fn new(instance: &str) -> Self {
-            let dir = std::env::temp_dir().join(format!("nncomp-faults-{instance}"));
-            let _ = std::fs::remove_dir_all(&dir);
-            std::fs::create_dir_all(&dir).expect("create the scratch directory");
-            Self(dir)
-        }
-
-        pub fn path(&self, name: &str) -> PathBuf {
-            self.0.join(name)
-        }
-
-        pub fn write(&self, name: &str, text: &str) -> String {
-            let path = self.path(name);
-            std::fs::write(&path, text).expect("write a scratch file");
-            path.display().to_string()
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            if std::thread::panicking() {
-                eprintln!("scratch files kept in {}", self.0.display());
-            } else {
-                let _ = std::fs::remove_dir_all(&self.0);
-            }
-        }
-    }
-
-    /// A child process whose stdout and stderr go to files. Dropping it
-    /// stops and reaps the child if it still runs (SIGKILL, by its pid), so
-    /// a failing test never leaves a process behind.
-    pub struct Proc {
-        label: String,
-        graceful: bool,
-        child: Child,
-        out: PathBuf,
-        err: PathBuf,
-        status: Option<ExitStatus>,
-    }
-
-    impl Proc {
-        pub fn spawn(scratch: &Scratch, label: &str, program: &str, args: &[&str]) -> Self {
-            let out = scratch.path(&format!("{label}.stdout"));
-            let err = scratch.path(&format!("{label}.stderr"));
-            let child = Command::new(program)
-                .args(args)
-                .stdin(Stdio::null())
-                .stdout(File::create(&out).expect("create the stdout file"))
-                .stderr(File::create(&err).expect("create the stderr file"))
-                .spawn()
-                .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
-            Self {
-                label: label.to_owned(),
-                // `nncomp run` has children of its own: stopped by SIGTERM,
-                // it stops them; by SIGKILL it would leave them running.
-                graceful: program == NNCOMP,
-                child,
-                out,
-                err,
-                status: None,
-            }
-        }
-
-        /// Ends a child that is still running, and reaps it.
-        fn put_down(&mut self) {
-            if self.exited() {
-                return;
-            }
-            if self.graceful {
-                // SAFETY: kill(2) on our own child, which has not been reaped.
-                unsafe { libc::kill(self.pid() as libc::pid_t, libc::SIGTERM) };
-                let until = Instant::now() + Duration::from_secs(15);
-                while !self.exited() && Instant::now() < until {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-            }
-            if !self.exited() {
-                let _ = self.child.kill();
-                if let Ok(status) = self.child.wait() {
-                    self.status = Some(status);
-                }
-            }
-        }
-
-        pub fn pid(&self) -> u32 {
-            self.child.id()
-        }
-
-        /// Whether it has exited (and then it is reaped).
-        pub fn exited(&mut self) -> bool {
-            if self.status.is_none() {
-                if let Ok(Some(status)) = self.child.try_wait() {
-                    self.status = Some(status);
-                }
-            }
-            self.status.is_some()
-        }
-
-        /// Fails the test if the process has already exited.
-        pub fn assert_running(&mut self, while_what: &str) {
-            assert!(
-                !self.exited(),
-                "{} exited while {while_what}\n{}",
-                self.label,
-                self.dump()
-            );
-        }
-
-        /// Sends `signal`; never to a reaped child, whose pid may be reused.
-        pub fn signal(&mut self, signal: i32) {
-            self.assert_running("it was about to be signalled");
-            // SAFETY: kill(2) on our own child, which has not been reaped.
-            let rc = unsafe { libc::kill(self.pid() as libc::pid_t, signal) };
-            assert_eq!(rc, 0, "kill({}, {signal}) failed", self.pid());
-        }
-
-        /// Waits for the exit (reaping the child). A child still running
-        /// after [`HANG`] is killed and the test fails.
-        pub fn wait(&mut self) -> ExitStatus {
-            let until = Instant::now() + HANG;
-            while !self.exited() {
-                if Instant::now() > until {
-                    self.put_down();
-                    panic!(
-                        "{} (pid {}) did not exit within {HANG:?}\n{}",
-                        self.label,
-                        self.pid(),
-                        self.dump()
-                    );
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            }
-            self.status.expect("exited")
-        }
-
-        /// Waits and requires exit status `code`.
-        pub fn wait_for_code(&mut self, code: i32) {
-            let status = self.wait();
-            assert_eq!(
-                status.code(),
-                Some(code),
-                "{} ended with {status}, expected status {code}\n{}",
-                self.label,
-                self.dump()
-            );
-        }
-
-        /// SIGKILL, then reap: an unreaped zombie still looks alive to
-        /// iceoryx2.
-        pub fn kill_9_and_reap(&mut self) {
-            self.signal(libc::SIGKILL);
-            let status = self.wait();
-            assert_eq!(status.signal(), Some(libc::SIGKILL), "{}", self.dump());
-        }
-
-        pub fn stdout(&self) -> String {
-            std::fs::read_to_string(&self.out).unwrap_or_default()
-        }
-
-        pub fn stderr(&self) -> String {
-            std::fs::read_to_string(&self.err).unwrap_or_default()
-        }
-
-        /// The JSON summary the process printed on stdout (the last line
-        /// that is a JSON object).
-        pub fn json(&self) -> Value {
-            self.stdout()
-                .lines()
-                .rev()
-                .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-                .find(Value::is_object)
-                .unwrap_or_else(|| panic!("{} printed no JSON object\n{}", self.label, self.dump()))
-        }
-
-        /// Polls the stderr log until a line satisfies `found`; fails if the
-        /// process exits first or after [`HANG`].
-        pub fn wait_for_log(&mut self, what: &str, found: impl Fn(&str) -> bool) {
-            assert!(
-                self.poll_log(HANG, &found),
-                "{} did not log {what} within {HANG:?}\n{}",
-                self.label,
-                self.dump()
-            );
-        }
-
-        /// Polls the stderr log for up to `limit`; whether a line satisfied
-        /// `found`. Fails if the process exits first.
-        pub fn poll_log(&mut self, limit: Duration, found: impl Fn(&str) -> bool) -> bool {
-            let until = Instant::now() + limit;
-            loop {
-                if self.stderr().lines().any(&found) {
-                    return true;
-                }
-                self.assert_running("its log was watched");
-                if Instant::now() > until {
-                    return false;
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
-        }
-
-        /// Label, pid, status, stdout and the end of stderr, for messages.
-        pub fn dump(&self) -> String {
-            let err = self.stderr();
-            let tail: String = {
-                let chars: Vec<char> = err.chars().collect();
-                chars[chars.len().saturating_sub(4000)..].iter().collect()
-            };
-            format!(
-                "--- {} (pid {}, {:?}) stdout:\n{}\n--- stderr (end):\n{tail}",
-                self.label,
-                self.child.id(),
-                self.status,
-                self.stdout()
-            )
-        }
-    }
-
-    impl Drop for Proc {
-        fn drop(&mut self) {
-            self.put_down();
-        }
-    }
-
-    /// A log line of `--log-format json` whose `message` satisfies `is`.
-    pub fn log_message(line: &str, is: impl Fn(&str) -> bool) -> bool {
-        serde_json::from_str::<Value>(line)
-            .ok()
-            .and_then(|v| v["message"].as_str().map(&is))
-            .unwrap_or(false)
-    }
-
-    /// A controller config line that logs its timing window every 20 ms of
-    /// wall time, so that a test can see that cycles are being computed.
-    pub const FAST_LOG: &str = "log_interval_s = 0.02\n";
-
-    /// Waits until the controller (started with [`FAST_LOG`] and
-    /// `--log-format json`) has logged a window with cycles computed.
-    pub fn wait_mid_run(controller: &mut Proc) {
-        controller.wait_for_log("a timing window with cycles", |line| {
-            serde_json::from_str::<Value>(line).is_ok_and(|v| {
-                v["message"] == "controller timing"
-                    && v["scope"] == "window"
-                    && v["cycles"].as_u64().is_some_and(|c| c > 0)
-            })
-        });
-    }
-
-    pub fn u64_of(v: &Value, key: &str) -> u64 {
-        v[key]
-            .as_u64()
-            .unwrap_or_else(|| panic!("`{key}` is not an unsigned integer in {v}"))
-    }
-
-    /// Any iceoryx2 node of `instance`, of any role and process.
-    pub fn any_node_of(instance: &str) -> bool {
-        let Ok(entries) = std::fs::read_dir(ICEORYX2_NODES) else {
-            return false;
-        };
-        entries.flatten().any(|e| {
-            std::fs::read_to_string(e.path().join("iox2_node.details"))
-                .is_ok_and(|d| d.contains(&format!("-{instance}\"")))
-        })
-    }
-
-    /// Calls `done` every few ms until it returns true; fails after [`HANG`].
-    pub fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
-        let until = Instant::now() + HANG;
-        while !done() {
-            assert!(
-                Instant::now() < until,
-                "{what} did not happen within {HANG:?}"
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-}
+mod support;
 
 /// The test process's own view of a plant's joint states.
 mod observe {
@@ -579,18 +263,7 @@ fn kill_the_controller(label: &str) -> KilledController {
         &scratch,
         "controller",
         CONTROLLER,
-        &[
-            "--instance",
-            &name,
-            "--realtime",
-            "--duration",
-            "60",
-            "--json",
-            "--config",
-            &config,
-            "--log-format",
-            "json",
-        ],
+        &controller_args(&name, "realtime", "60", &config),
     );
     let mut k = KilledController {
         name,
@@ -796,18 +469,7 @@ fn a_restarted_controller_resumes_tracking() {
         &k.scratch,
         "controller-again",
         CONTROLLER,
-        &[
-            "--instance",
-            &k.name,
-            "--realtime",
-            "--duration",
-            "2",
-            "--json",
-            "--config",
-            &k.config,
-            "--log-format",
-            "json",
-        ],
+        &controller_args(&k.name, "realtime", "2", &k.config),
     );
     again.wait_for_code(0);
     k.observer.set_phase(RESTART_DONE);
@@ -909,41 +571,6 @@ fn a_restarted_controller_resumes_tracking() {
     );
 }
 
-/// Plant arguments for a controller in `mode`: without a deadline on the
-/// controller, lockstep runs turn the watchdog off (as `nncomp run` does).
-fn plant_args<'a>(name: &'a str, mode: &str) -> Vec<&'a str> {
-    let mut args = vec!["--instance", name, "--json", "--log-format", "json"];
-    if mode == "lockstep" {
-        args.push("--no-watchdog");
-    }
-    args
-}
-
-fn controller_args<'a>(
-    name: &'a str,
-    mode: &'a str,
-    duration: &'a str,
-    config: &'a str,
-) -> Vec<&'a str> {
-    let flag = if mode == "lockstep" {
-        "--lockstep"
-    } else {
-        "--realtime"
-    };
-    vec![
-        "--instance",
-        name,
-        flag,
-        "--duration",
-        duration,
-        "--json",
-        "--config",
-        config,
-        "--log-format",
-        "json",
-    ]
-}
-
 /// `on_plant_lost = "exit"`: the controller exits 1 on its own, with one
 /// plant-lost event and an error that names the plant.
 fn plant_killed_controller_exits(mode: &str) {
@@ -951,7 +578,7 @@ fn plant_killed_controller_exits(mode: &str) {
     let scratch = Scratch::new(&name);
     let config = scratch.write(
         "exit.toml",
-        &format!("[controller]\n{FAST_LOG}on_plant_lost = \"exit\"\n"),
+        &format!("{FAST_LOG}on_plant_lost = \"exit\"\n"),
     );
     let mut plant = Proc::spawn(&scratch, "plant", PLANT, &plant_args(&name, mode));
     let mut controller = Proc::spawn(
@@ -1011,7 +638,7 @@ fn plant_killed_controller_waits(mode: &str) {
     let config = scratch.write(
         "wait.toml",
         &format!(
-            "[controller]\n{FAST_LOG}on_plant_lost = \"wait\"\nlockstep_timeout_s = 0.5\n\
+            "{FAST_LOG}on_plant_lost = \"wait\"\nlockstep_timeout_s = 0.5\n\
              lost_after_cycles = 200\n"
         ),
     );

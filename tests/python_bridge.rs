@@ -7,19 +7,16 @@
 //! Without it these tests fail, unless `NNCOMP_SKIP_PYTHON_BRIDGE=1` is set,
 //! in which case they print that they were skipped.
 
-use std::io::{BufRead, BufReader, Read};
+mod support;
+
 use std::path::PathBuf;
-use std::process::{Child, ChildStderr, Command, ExitStatus, Stdio};
-use std::sync::mpsc::{self, Receiver};
-use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::process::Command;
 
 use serde_json::Value;
+use support::{instance, u64_of, Proc, Scratch, CONTROLLER};
 
 /// The Python package version the contract was checked against.
 const ICEORYX2_PY_VERSION: &str = "0.10.0";
-/// Far beyond what a run takes (well under a second); only a hang hits it.
-const GENEROUS: Duration = Duration::from_secs(120);
 /// Safety net passed to the bridge, in s: it stops by itself even if this
 /// test process is killed before its guards run.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
@@ -59,169 +56,26 @@ fn python_ready(test: &str) -> bool {
     );
 }
 
-/// A unique instance name, one path segment of at most 64 characters.
-fn instance(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    format!("pybridge-{tag}-{}-{nanos}", std::process::id())
-}
-
-/// A child process that is killed and reaped if the test ends early.
-struct Guard {
-    name: &'static str,
-    child: Option<Child>,
-    stdout: Option<JoinHandle<String>>,
-}
-
-impl Guard {
-    fn spawn(name: &'static str, command: &mut Command) -> (Self, ChildStderr) {
-        let mut child = command
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        let mut out = child.stdout.take().expect("stdout is piped");
-        let stderr = child.stderr.take().expect("stderr is piped");
-        let stdout = std::thread::spawn(move || {
-            let mut text = String::new();
-            let _ = out.read_to_string(&mut text);
-            text
-        });
-        (
-            Self {
-                name,
-                child: Some(child),
-                stdout: Some(stdout),
-            },
-            stderr,
-        )
-    }
-
-    fn pid(&self) -> u32 {
-        self.child.as_ref().map_or(0, Child::id)
-    }
-
-    /// Waits for the exit (killing after `timeout`); returns the status and
-    /// everything it wrote on stdout.
-    fn finish(&mut self, timeout: Duration) -> (ExitStatus, String) {
-        let mut child = self.child.take().expect("finished once");
-        let until = Instant::now() + timeout;
-        let status = loop {
-            match child.try_wait() {
-                Ok(Some(status)) => break status,
-                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(5)),
-                _ => {
-                    eprintln!("{}: no exit within {timeout:?}, killing it", self.name);
-                    let _ = child.kill();
-                    break child.wait().expect("child can be reaped");
-                }
-            }
-        };
-        let stdout = self
-            .stdout
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        (status, stdout)
-    }
-
-    fn terminate(&self) {
-        if let Some(child) = &self.child {
-            // SAFETY: kill(2) on our own child, which has not been reaped
-            // (`child` is still held, so its pid cannot have been reused).
-            unsafe {
-                libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
-            }
-        }
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(mut child) = self.child.take() {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
-}
-
-/// Collects a child's stderr lines and passes each one on to a channel.
-fn stderr_lines(stderr: ChildStderr) -> Receiver<String> {
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines() {
-            let Ok(line) = line else { break };
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    rx
-}
-
-/// Waits for a stderr line containing `needle`; the lines seen on the way
-/// are appended to `log`.
-fn wait_for_line(lines: &Receiver<String>, needle: &str, log: &mut Vec<String>) -> bool {
-    let until = Instant::now() + GENEROUS;
-    while let Some(left) = until.checked_duration_since(Instant::now()) {
-        match lines.recv_timeout(left) {
-            Ok(line) => {
-                let hit = line.contains(needle);
-                log.push(line);
-                if hit {
-                    return true;
-                }
-            }
-            Err(_) => return false,
-        }
-    }
-    false
-}
-
-fn drain(lines: &Receiver<String>, log: &mut Vec<String>) -> String {
-    log.extend(lines.try_iter());
-    log.join("\n")
-}
-
-fn bridge(instance: &str, extra: &[&str]) -> (Guard, Receiver<String>) {
+/// Starts examples/python_bridge.py on `instance`, with `extra` arguments.
+fn bridge(scratch: &Scratch, instance: &str, extra: &[&str]) -> Proc {
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/python_bridge.py");
     let mut command = Command::new("python3");
     command
         .arg(script)
         .args(["--instance", instance, "--timeout", BRIDGE_SELF_TIMEOUT_S])
         .args(extra);
-    let (guard, stderr) = Guard::spawn("python_bridge.py", &mut command);
-    (guard, stderr_lines(stderr))
+    Proc::start(scratch, "python_bridge", &mut command)
 }
 
-fn controller(instance: &str) -> (Guard, Receiver<String>) {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_nncomp-controller"));
+/// Starts a 0.2 s lockstep controller on `instance`.
+fn controller(scratch: &Scratch, instance: &str) -> Proc {
+    let mut command = Command::new(CONTROLLER);
     command
         .args(["--instance", instance])
         .args(["--lockstep", "--duration", "0.2", "--json"])
         .args(["--preset", "tuned-case1"])
         .env("RUST_LOG", "warn");
-    let (guard, stderr) = Guard::spawn("nncomp-controller", &mut command);
-    (guard, stderr_lines(stderr))
-}
-
-fn last_json(stdout: &str, who: &str, log: &str) -> Value {
-    stdout
-        .lines()
-        .rev()
-        .find_map(|l| serde_json::from_str(l).ok())
-        .unwrap_or_else(|| {
-            panic!("{who} printed no JSON summary; stdout:\n{stdout}\nstderr:\n{log}")
-        })
-}
-
-fn count(summary: &Value, key: &str) -> u64 {
-    summary[key]
-        .as_u64()
-        .unwrap_or_else(|| panic!("no integer `{key}` in {summary}"))
+    Proc::start(scratch, "nncomp-controller", &mut command)
 }
 
 /// Starts the bridge, waits until it has published its first state (a
@@ -229,43 +83,37 @@ fn count(summary: &Value, key: &str) -> u64 {
 /// `lockstep_timeout_s`, and starting Python can be slow on a busy machine),
 /// then runs the controller to its end, checks its summary and returns it.
 fn run_controller_against_bridge(
+    scratch: &Scratch,
     instance: &str,
     bridge_args: &[&str],
-) -> (Guard, Receiver<String>, Vec<String>, Value) {
-    let (bridge, bridge_err) = bridge(instance, bridge_args);
-    let mut bridge_log = Vec::new();
-    assert!(
-        wait_for_line(&bridge_err, "python_bridge: ready", &mut bridge_log),
-        "the bridge (pid {}) never became ready; stderr:\n{}",
-        bridge.pid(),
-        drain(&bridge_err, &mut bridge_log)
-    );
+) -> (Proc, Value) {
+    let mut bridge = bridge(scratch, instance, bridge_args);
+    bridge.wait_for_log("that it is ready", |l| l.contains("python_bridge: ready"));
 
-    let (mut ctl, ctl_err) = controller(instance);
-    let (status, stdout) = ctl.finish(GENEROUS);
-    let mut ctl_log = Vec::new();
-    let ctl_log = drain(&ctl_err, &mut ctl_log);
-    let summary = last_json(&stdout, "nncomp-controller", &ctl_log);
-    assert!(
-        status.success(),
-        "nncomp-controller {status}; summary {summary}\nstderr:\n{ctl_log}"
-    );
+    let mut ctl = controller(scratch, instance);
+    ctl.wait_for_code(0);
+    let summary = ctl.json();
     assert_eq!(
         summary["error"],
         Value::Null,
-        "controller error; stderr:\n{ctl_log}"
+        "controller error\n{}",
+        ctl.dump()
     );
-    assert_eq!(count(&summary, "cycles"), CYCLES, "summary {summary}");
-    assert_eq!(count(&summary, "states_stale"), 0, "summary {summary}");
-    assert_eq!(count(&summary, "plant_lost_events"), 0, "summary {summary}");
-    (bridge, bridge_err, bridge_log, summary)
+    assert_eq!(u64_of(&summary, "cycles"), CYCLES, "summary {summary}");
+    assert_eq!(u64_of(&summary, "states_stale"), 0, "summary {summary}");
+    assert_eq!(
+        u64_of(&summary, "plant_lost_events"),
+        0,
+        "summary {summary}"
+    );
+    (bridge, summary)
 }
 
 /// Checks the numbering: a controller's commands are one apart, starting
 /// above 0 (at its start time on CLOCK_MONOTONIC, in ns).
 fn assert_consecutive(counts: &Value, commands: u64) {
-    let first = count(counts, "first_sequence");
-    let last = count(counts, "last_sequence");
+    let first = u64_of(counts, "first_sequence");
+    let last = u64_of(counts, "last_sequence");
     assert!(first > 0, "{counts}");
     assert_eq!(last - first + 1, commands, "{counts}");
 }
@@ -281,21 +129,17 @@ fn python_bridge_answers_every_lockstep_command() {
         return;
     }
     let id = instance("n200");
-    let (mut bridge, bridge_err, mut bridge_log, summary) =
-        run_controller_against_bridge(&id, &["--commands", "200"]);
-    let (status, stdout) = bridge.finish(GENEROUS);
-    let log = drain(&bridge_err, &mut bridge_log);
-    let counts = last_json(&stdout, "python_bridge.py", &log);
-    assert!(
-        status.success(),
-        "python_bridge.py {status}\nstderr:\n{log}"
-    );
-    assert_eq!(count(&counts, "commands_received"), CYCLES, "{counts}");
-    assert_eq!(count(&counts, "commands_valid"), CYCLES, "{counts}");
-    assert_eq!(count(&counts, "commands_applied"), CYCLES, "{counts}");
-    assert_eq!(count(&counts, "commands_disabled"), 0, "{counts}");
+    let scratch = Scratch::new(&id);
+    let (mut bridge, summary) =
+        run_controller_against_bridge(&scratch, &id, &["--commands", "200"]);
+    bridge.wait_for_code(0);
+    let counts = bridge.json();
+    assert_eq!(u64_of(&counts, "commands_received"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_valid"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_applied"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_disabled"), 0, "{counts}");
     assert_consecutive(&counts, CYCLES);
-    assert_eq!(count(&summary, "commands_refused"), 0, "summary {summary}");
+    assert_eq!(u64_of(&summary, "commands_refused"), 0, "summary {summary}");
 }
 
 /// A command refused for its values is answered too (its sequence becomes
@@ -312,21 +156,20 @@ fn python_bridge_answers_refused_commands() {
         return;
     }
     let id = instance("limit");
-    let (mut bridge, bridge_err, mut bridge_log, summary) =
-        run_controller_against_bridge(&id, &["--commands", "200", "--torque-limit", "50"]);
-    let (status, stdout) = bridge.finish(GENEROUS);
-    let log = drain(&bridge_err, &mut bridge_log);
-    let counts = last_json(&stdout, "python_bridge.py", &log);
-    assert!(
-        status.success(),
-        "python_bridge.py {status}\nstderr:\n{log}"
+    let scratch = Scratch::new(&id);
+    let (mut bridge, summary) = run_controller_against_bridge(
+        &scratch,
+        &id,
+        &["--commands", "200", "--torque-limit", "50"],
     );
-    let applied = count(&counts, "commands_applied");
-    let refused = count(&counts, "commands_rejected_limit");
-    assert_eq!(count(&counts, "commands_received"), CYCLES, "{counts}");
+    bridge.wait_for_code(0);
+    let counts = bridge.json();
+    let applied = u64_of(&counts, "commands_applied");
+    let refused = u64_of(&counts, "commands_rejected_limit");
+    assert_eq!(u64_of(&counts, "commands_received"), CYCLES, "{counts}");
     assert_eq!(applied + refused, CYCLES, "{counts}");
     assert!(applied > 0 && refused > 0, "{counts}");
-    let seen = count(&summary, "commands_refused");
+    let seen = u64_of(&summary, "commands_refused");
     assert!(
         seen == refused || seen + 1 == refused,
         "controller counted {seen} refusals, the bridge made {refused}; summary {summary}"
@@ -345,23 +188,17 @@ fn python_bridge_gets_the_final_disabled_command_and_stops_on_sigterm() {
         return;
     }
     let id = instance("term");
-    let (mut bridge, bridge_err, mut bridge_log, _) = run_controller_against_bridge(&id, &[]);
-    assert!(
-        wait_for_line(&bridge_err, " disabled: safe torque", &mut bridge_log),
-        "the bridge never reported the final disabled command; stderr:\n{}",
-        drain(&bridge_err, &mut bridge_log)
-    );
-    bridge.terminate();
-    let (status, stdout) = bridge.finish(GENEROUS);
-    let log = drain(&bridge_err, &mut bridge_log);
-    let counts = last_json(&stdout, "python_bridge.py", &log);
-    assert!(
-        status.success(),
-        "python_bridge.py {status} after SIGTERM\nstderr:\n{log}"
-    );
-    assert_eq!(count(&counts, "commands_received"), CYCLES + 1, "{counts}");
-    assert_eq!(count(&counts, "commands_valid"), CYCLES + 1, "{counts}");
-    assert_eq!(count(&counts, "commands_applied"), CYCLES, "{counts}");
-    assert_eq!(count(&counts, "commands_disabled"), 1, "{counts}");
+    let scratch = Scratch::new(&id);
+    let (mut bridge, _) = run_controller_against_bridge(&scratch, &id, &[]);
+    bridge.wait_for_log("the final disabled command", |l| {
+        l.contains(" disabled: safe torque")
+    });
+    bridge.signal(libc::SIGTERM);
+    bridge.wait_for_code(0);
+    let counts = bridge.json();
+    assert_eq!(u64_of(&counts, "commands_received"), CYCLES + 1, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_valid"), CYCLES + 1, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_applied"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_disabled"), 1, "{counts}");
     assert_consecutive(&counts, CYCLES + 1);
 }

@@ -85,8 +85,9 @@ struct Counts {
 
 const ARMED_CYCLES: u64 = 2000;
 
-/// Runs `mode` for 300 warm-up cycles, then 2000 armed cycles.
-fn armed_allocations(mode: Mode, instance: &str) -> Counts {
+/// Runs `mode` for 300 cycles to settle, then 2000 armed cycles; `warm_up`
+/// adds the cache warm-up 50 us before each deadline and a 20 us spin.
+fn armed_allocations(mode: Mode, warm_up: bool, instance: &str) -> Counts {
     let config = Config::preset("tuned-case1").expect("preset");
     let stop_plant = Arc::new(AtomicBool::new(false));
     let plant_thread = {
@@ -106,6 +107,10 @@ fn armed_allocations(mode: Mode, instance: &str) -> Counts {
     let controller_ports = ControllerPorts::open(instance).expect("controller ports");
     let mut settings = ControllerSettings::from_config(&config, mode, 0.0, true);
     settings.cycles = 2300;
+    if warm_up {
+        settings.warm_up_ns = 50_000;
+        settings.spin_margin_ns = 20_000;
+    }
     let mut controller = ControllerLoop::new(
         &config,
         setup::control_law(&config),
@@ -113,7 +118,7 @@ fn armed_allocations(mode: Mode, instance: &str) -> Counts {
         settings,
     );
     let stop = AtomicBool::new(false);
-    controller.run_cycles(&stop, 300).expect("warm-up");
+    controller.run_cycles(&stop, 300).expect("settling cycles");
 
     MINE.with(|c| c.set(0));
     ARMED.store(true, Ordering::SeqCst);
@@ -122,6 +127,13 @@ fn armed_allocations(mode: Mode, instance: &str) -> Counts {
     let controller_allocations = MINE.with(|c| c.get());
     result.expect("armed cycles");
     assert_eq!(controller.counters().cycles, 2300);
+    if warm_up {
+        assert!(
+            controller.counters().warm_ups >= ARMED_CYCLES,
+            "{:?}",
+            controller.counters()
+        );
+    }
 
     let (report, result) = controller.finish("tuned-case1", Ok(()));
     result.expect("finish");
@@ -150,16 +162,20 @@ fn controller_and_plant_cycles_over_iceoryx2_allocate_nothing() {
     drop(probe);
 
     let id = std::process::id();
-    for mode in [Mode::Lockstep, Mode::Realtime] {
-        let counts = armed_allocations(mode, &format!("alloc-{mode:?}-{id}"));
+    for (mode, warm_up) in [
+        (Mode::Lockstep, false),
+        (Mode::Realtime, false),
+        (Mode::Realtime, true),
+    ] {
+        let counts = armed_allocations(mode, warm_up, &format!("alloc-{mode:?}-{warm_up}-{id}"));
         assert_eq!(
             counts.controller, 0,
-            "{mode:?}: controller thread allocated {} times in {ARMED_CYCLES} cycles",
+            "{mode:?} (warm-up {warm_up}): controller thread allocated {} times in {ARMED_CYCLES} cycles",
             counts.controller
         );
         assert_eq!(
             counts.plant, 0,
-            "{mode:?}: plant thread allocated {} times ({} states published in all)",
+            "{mode:?} (warm-up {warm_up}): plant thread allocated {} times ({} states published in all)",
             counts.plant, counts.plant_states_published
         );
     }

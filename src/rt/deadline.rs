@@ -25,6 +25,30 @@ pub enum Staleness {
     Lost(u32),
 }
 
+/// Where a loop wakes before a deadline: once to warm its caches (if it
+/// does), then for the last sleep, after which it spins to the deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wakeups {
+    /// Wake here to warm the caches; `None` without a warm-up.
+    pub warm_up_at_ns: Option<u64>,
+    /// Sleep to here, then spin to the deadline (no spin when equal).
+    pub sleep_to_ns: u64,
+}
+
+impl Wakeups {
+    /// The wake-ups before `deadline_ns` for a warm-up `warm_up_ns` ahead
+    /// (0: none) and a final spin of `spin_margin_ns` (0: none). A warm-up
+    /// shorter than the spin margin happens at the start of the spin.
+    pub fn before(deadline_ns: u64, warm_up_ns: u64, spin_margin_ns: u64) -> Self {
+        let sleep_to_ns = deadline_ns.saturating_sub(spin_margin_ns);
+        Self {
+            warm_up_at_ns: (warm_up_ns > 0)
+                .then(|| deadline_ns.saturating_sub(warm_up_ns.max(spin_margin_ns))),
+            sleep_to_ns,
+        }
+    }
+}
+
 /// Absolute-deadline schedule: deadlines at `start + k * period`; a cycle
 /// released late still counts against its own deadline; deadlines that have
 /// already passed when a cycle ends are skipped (and counted), never caught
@@ -115,6 +139,57 @@ mod tests {
     use std::cell::Cell;
 
     const MS: u64 = 1_000_000;
+    const US: u64 = 1_000;
+
+    #[test]
+    fn wakeups_put_the_warm_up_first_and_the_spin_last() {
+        let d = 5 * MS;
+        let w = |warm, spin| Wakeups::before(d, warm * US, spin * US);
+        assert_eq!(
+            w(0, 0),
+            Wakeups {
+                warm_up_at_ns: None,
+                sleep_to_ns: d
+            }
+        );
+        assert_eq!(
+            w(0, 20),
+            Wakeups {
+                warm_up_at_ns: None,
+                sleep_to_ns: d - 20 * US
+            }
+        );
+        assert_eq!(
+            w(50, 0),
+            Wakeups {
+                warm_up_at_ns: Some(d - 50 * US),
+                sleep_to_ns: d
+            }
+        );
+        assert_eq!(
+            w(50, 20),
+            Wakeups {
+                warm_up_at_ns: Some(d - 50 * US),
+                sleep_to_ns: d - 20 * US
+            }
+        );
+        // A warm-up shorter than the spin runs when the spin starts.
+        assert_eq!(
+            w(10, 20),
+            Wakeups {
+                warm_up_at_ns: Some(d - 20 * US),
+                sleep_to_ns: d - 20 * US
+            }
+        );
+        // Near the clock's zero nothing wraps.
+        assert_eq!(
+            Wakeups::before(10 * US, 50 * US, 20 * US),
+            Wakeups {
+                warm_up_at_ns: Some(0),
+                sleep_to_ns: 0
+            }
+        );
+    }
 
     /// A clock that jumps: sleeping lands on the deadline plus the next
     /// scripted wake-up delay; each reading after a release adds the next

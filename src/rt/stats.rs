@@ -71,7 +71,8 @@ impl DurationHistogram {
     }
 }
 
-/// The five timed quantities of a control cycle.
+/// The five timed quantities of a control cycle, and the three phases the
+/// execution time splits into.
 #[derive(Debug, Clone, Default)]
 pub struct CycleHistograms {
     /// Release time minus deadline.
@@ -84,16 +85,28 @@ pub struct CycleHistograms {
     pub round_trip: DurationHistogram,
     /// Release to release.
     pub period: DurationHistogram,
+    /// Execution, phase 1: release to the newest state in hand (draining the
+    /// subscriber).
+    pub phase_receive: DurationHistogram,
+    /// Execution, phase 2: state in hand to torque computed (the law, eqs.
+    /// 24-41, and the trajectory).
+    pub phase_law: DurationHistogram,
+    /// Execution, phase 3: torque computed to command published (loan, copy,
+    /// send and the plant's wake-up event).
+    pub phase_publish: DurationHistogram,
 }
 
 impl CycleHistograms {
-    /// Empties all five.
+    /// Empties all of them.
     pub fn reset(&mut self) {
         self.wake_lateness.reset();
         self.execution.reset();
         self.state_age.reset();
         self.round_trip.reset();
         self.period.reset();
+        self.phase_receive.reset();
+        self.phase_law.reset();
+        self.phase_publish.reset();
     }
 
     /// Their percentiles, for the summary.
@@ -104,11 +117,29 @@ impl CycleHistograms {
             state_age_us: self.state_age.percentiles(),
             round_trip_us: self.round_trip.percentiles(),
             period_us: self.period.percentiles(),
+            execution_phases: ExecutionPhases {
+                receive_us: self.phase_receive.percentiles(),
+                law_us: self.phase_law.percentiles(),
+                publish_us: self.phase_publish.percentiles(),
+            },
         }
     }
 }
 
-/// Percentiles of the five quantities, in us.
+/// Percentiles of the execution's three phases, in us: where a slow cycle
+/// spent its time. Their sum per cycle is the execution time, but their
+/// percentiles do not add up.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ExecutionPhases {
+    /// See [`CycleHistograms::phase_receive`].
+    pub receive_us: Percentiles,
+    /// See [`CycleHistograms::phase_law`].
+    pub law_us: Percentiles,
+    /// See [`CycleHistograms::phase_publish`].
+    pub publish_us: Percentiles,
+}
+
+/// Percentiles of the five quantities and the execution's phases, in us.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct CycleTiming {
     /// See [`CycleHistograms::wake_lateness`].
@@ -121,6 +152,10 @@ pub struct CycleTiming {
     pub round_trip_us: Percentiles,
     /// See [`CycleHistograms::period`].
     pub period_us: Percentiles,
+    /// The execution split into its phases (absent from summaries written
+    /// before it existed).
+    #[serde(default)]
+    pub execution_phases: ExecutionPhases,
 }
 
 #[cfg(test)]

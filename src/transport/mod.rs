@@ -350,6 +350,16 @@ impl ControllerPorts {
         Ok(())
     }
 
+    /// Touches the state queue and the command pool without taking or
+    /// sending anything, so that the next cycle finds them in the caches
+    /// (the controller's warm-up). Errors are ignored: the cycle itself
+    /// reports them.
+    pub fn warm_up(&self) {
+        let _ = self.states.has_samples();
+        // A loan given back unsent returns the chunk to the pool.
+        drop(self.command.loan_uninit());
+    }
+
     /// Publishes one telemetry sample. Subscribers that fall behind lose the
     /// oldest samples (safe overflow): a monitor can never block the loop.
     pub fn publish_telemetry(&self, telemetry: &Telemetry) -> Result<(), TransportError> {
