@@ -99,7 +99,10 @@ pub struct Config {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
-    /// Simulated duration in s. Default 12 (the paper's figures). Range (0, 3600].
+    /// Simulated duration in s. Default 12 (the paper's figures). Range
+    /// (0, 3600], or `inf`: run until stopped (the daemons and `nncomp run`;
+    /// not `nncomp sim`, `--csv` or `--plot`, which keep every sample in
+    /// memory allocated before the run).
     pub duration_s: f64,
     /// Sample period `T` of the controller and of the plant's zero-order hold
     /// in s. Default 0.001. Range [1e-5, 0.1].
@@ -350,6 +353,22 @@ impl Config {
         Ok(config)
     }
 
+    /// Refuses a run until stopped (`run.duration_s = inf`) where it cannot
+    /// be: `nncomp sim` (which runs to its duration), `--csv` and `--plot`
+    /// (which keep every sample, in memory allocated before the run).
+    /// `for_what` completes "must be finite for ...".
+    pub fn require_finite_duration(&self, for_what: &str) -> Result<(), ConfigError> {
+        let d = self.run.duration_s;
+        if d.is_finite() {
+            return Ok(());
+        }
+        Err(ConfigError::OutOfRange {
+            key: "run.duration_s",
+            value: d.to_string(),
+            expected: format!("must be finite for {for_what}"),
+        })
+    }
+
     /// Parses one complete TOML text (missing keys take their defaults) and
     /// validates it.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
@@ -372,8 +391,8 @@ impl Config {
         check(
             "run.duration_s",
             run.duration_s,
-            run.duration_s > 0.0 && run.duration_s <= 3600.0,
-            "must be in (0, 3600]",
+            run.duration_s > 0.0 && (run.duration_s <= 3600.0 || run.duration_s == f64::INFINITY),
+            "must be in (0, 3600], or inf to run until stopped",
         )?;
         check(
             "run.sample_period_s",
@@ -811,10 +830,34 @@ mod tests {
     }
 
     #[test]
+    fn an_infinite_duration_runs_until_stopped_but_records_nothing() {
+        let c = Config::from_toml("[run]\nduration_s = inf\n").expect("inf is valid");
+        assert_eq!(crate::sim::cycle_count(&c), u64::MAX);
+        let err = c.require_finite_duration("--csv").unwrap_err().to_string();
+        assert!(
+            err.contains("run.duration_s") && err.contains("inf"),
+            "{err}"
+        );
+        assert!(err.contains("--csv"), "{err}");
+        for text in ["[run]\nduration_s = nan\n", "[run]\nduration_s = 3601.0\n"] {
+            let err = Config::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains("run.duration_s"), "{text}: {err}");
+        }
+        Config::default()
+            .require_finite_duration("--csv")
+            .expect("12 s is finite");
+    }
+
+    #[test]
     fn the_deploy_example_is_a_valid_overlay() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/example.toml");
         let c = Config::layered("tuned-case1", Some(&path)).expect("deploy/example.toml");
         assert_eq!(c.controller.warm_up_us, 50);
+        assert_eq!(
+            c.run.duration_s,
+            f64::INFINITY,
+            "a service runs until stopped"
+        );
         assert_eq!(c.controller.realtime.fifo_priority, 80);
         assert_eq!(c.plant.realtime.cpu_affinity, vec![0]);
     }

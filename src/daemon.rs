@@ -98,7 +98,8 @@ pub struct ControllerArgs {
     /// Run without the NN.
     #[arg(long)]
     pub no_nn: bool,
-    /// Simulated duration in s (overrides `run.duration_s`).
+    /// Simulated duration in s (overrides `run.duration_s`); `inf` runs until
+    /// stopped.
     #[arg(long)]
     pub duration: Option<f64>,
     /// Start of the error window in s.
@@ -286,8 +287,8 @@ impl TimingSummary {
     }
 }
 
-/// `nncomp-controller`: runs the configured duration (or until a signal)
-/// and exits 0; 1 after a fault or a lost plant, 2 for bad input.
+/// `nncomp-controller`: runs the configured duration (`inf`: until a
+/// signal; a signal also stops a finite one early) and exits 0; 1 after a fault or a lost plant, 2 for bad input.
 pub fn controller_main(args: ControllerArgs) -> ExitCode {
     let stop = match signals::install() {
         Ok(stop) => stop,
@@ -307,6 +308,13 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Ok(config) => config,
         Err(e) => return fail(2, "nncomp-controller", &e.to_string()),
     };
+    if args.csv.is_some() {
+        if let Err(e) = config.require_finite_duration(
+            "--csv: it keeps every sample, in memory allocated before the run",
+        ) {
+            return fail(2, "nncomp-controller", &e.to_string());
+        }
+    }
     init_logging(args.common.log_format, &config.run.log_level);
     let mode = if args.lockstep {
         Mode::Lockstep

@@ -96,7 +96,8 @@ struct ExperimentArgs {
     /// Run without the NN compensator.
     #[arg(long)]
     no_nn: bool,
-    /// Simulated duration in s (overrides `run.duration_s`).
+    /// Simulated duration in s (overrides `run.duration_s`); `inf` (`nncomp
+    /// run` only) runs until stopped.
     #[arg(long)]
     duration: Option<f64>,
     /// Start of the window the errors are summarised over, in s.
@@ -160,6 +161,9 @@ fn main() -> ExitCode {
 
 fn run_sim(args: &SimArgs) -> Result<(), String> {
     let config = args.exp.config()?;
+    config
+        .require_finite_duration("`nncomp sim`, which has no other end")
+        .map_err(|e| e.to_string())?;
     let record = args.exp.csv.is_some() || args.plot.is_some();
     let run = sim::simulate(&config, &args.exp.preset, args.exp.from, record)
         .map_err(|e| e.to_string())?;
@@ -208,7 +212,14 @@ fn plot_both(
 
 fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
-    args.exp.config()?;
+    let config = args.exp.config()?;
+    if args.exp.csv.is_some() || args.plot.is_some() {
+        config
+            .require_finite_duration(
+                "--csv and --plot: they keep every sample, in memory allocated before the run",
+            )
+            .map_err(|e| e.to_string())?;
+    }
     let stop = signals::install()?;
     let scratch = args.plot.as_ref().map(|dir| {
         let _ = std::fs::create_dir_all(dir);

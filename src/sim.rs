@@ -191,7 +191,12 @@ impl Tracker {
             summary: Summary {
                 preset: preset.to_owned(),
                 nn: config.controller.nn.enabled,
-                duration_s: config.run.duration_s,
+                // A run until stopped reports how long it ran.
+                duration_s: if config.run.duration_s.is_finite() {
+                    config.run.duration_s
+                } else {
+                    cycles as f64 * config.run.sample_period_s
+                },
                 window_from_s: self.window_from_s,
                 cycles,
                 position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
@@ -208,9 +213,15 @@ impl Tracker {
     }
 }
 
-/// Number of control cycles of `config`'s run.
+/// Number of control cycles of `config`'s run; `u64::MAX` for a run until
+/// stopped (`run.duration_s = inf`).
 pub fn cycle_count(config: &Config) -> u64 {
-    (config.run.duration_s / config.run.sample_period_s).round() as u64
+    let d = config.run.duration_s;
+    if d.is_finite() {
+        (d / config.run.sample_period_s).round() as u64
+    } else {
+        u64::MAX
+    }
 }
 
 /// Runs `config` in one process for `config.run.duration_s` and summarises

@@ -568,3 +568,41 @@ fn sigterm_stops_both_daemons_cleanly() {
     assert!(u64_of(&p, "commands_applied") <= cycles, "{p}");
     assert!(u64_of(&p, "commands_applied") > 0, "{p}");
 }
+
+#[test]
+fn a_controller_with_an_infinite_duration_runs_until_stopped() {
+    let _ipc = exclusive();
+    let name = instance("forever");
+    let scratch = Scratch::new(&name);
+    let config = scratch.write("fast-log.toml", FAST_LOG);
+    // Recording needs a finite run: refused before anything starts.
+    let mut args = controller_args(&name, "realtime", "inf", &config);
+    let csv = scratch.path("forever.csv").display().to_string();
+    args.extend_from_slice(&["--csv", &csv]);
+    let mut refused = Proc::spawn(&scratch, "controller-csv", CONTROLLER, &args);
+    refused.wait_for_code(2);
+    let stderr = refused.stderr();
+    assert!(
+        stderr.contains("run.duration_s") && stderr.contains("inf"),
+        "{stderr}"
+    );
+
+    let mut plant = Proc::spawn(&scratch, "plant", PLANT, &plant_args(&name, "realtime"));
+    let mut controller = Proc::spawn(
+        &scratch,
+        "controller",
+        CONTROLLER,
+        &controller_args(&name, "realtime", "inf", &config),
+    );
+    wait_mid_run(&mut controller);
+    controller.signal(libc::SIGTERM);
+    controller.wait_for_code(0);
+    let c = controller.json();
+    assert_eq!(c["error"], Value::Null, "{c}");
+    let cycles = u64_of(&c, "cycles");
+    assert!(cycles > 0, "{c}");
+    // The summary says how long it ran, not `inf` (JSON has no infinity).
+    assert_eq!(c["duration_s"].as_f64(), Some(cycles as f64 * 1e-3), "{c}");
+    plant.signal(libc::SIGTERM);
+    plant.wait_for_code(0);
+}
