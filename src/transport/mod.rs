@@ -103,53 +103,73 @@ fn service_name(name: &str) -> Result<ServiceName, TransportError> {
     ServiceName::new(name).map_err(setup(format!("service name {name}")))
 }
 
-type StateService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, JointState, ()>;
-type CommandService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, TorqueCommand, ()>;
-type TelemetryService =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, Telemetry, ()>;
+type PubSubService<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>;
 
-fn state_service(node: &Node<Svc>, names: &ServiceNames) -> Result<StateService, TransportError> {
-    node.service_builder(&service_name(&names.joint_state)?)
-        .publish_subscribe::<JointState>()
-        .max_publishers(MAX_STATE_PUBLISHERS)
+/// The quality of service of one publish-subscribe service (docs/CONTRACT.md
+/// lists the same numbers); every service has safe overflow.
+struct Qos {
+    max_publishers: usize,
+    subscriber_max_buffer_size: usize,
+    history_size: usize,
+}
+
+const STATE_QOS: Qos = Qos {
+    max_publishers: MAX_STATE_PUBLISHERS,
+    subscriber_max_buffer_size: STATE_BUFFER,
+    history_size: 1,
+};
+
+const COMMAND_QOS: Qos = Qos {
+    max_publishers: MAX_COMMAND_PUBLISHERS,
+    subscriber_max_buffer_size: COMMAND_BUFFER,
+    history_size: 0,
+};
+
+const TELEMETRY_QOS: Qos = Qos {
+    max_publishers: MAX_TELEMETRY_PUBLISHERS,
+    subscriber_max_buffer_size: TELEMETRY_BUFFER,
+    history_size: 0,
+};
+
+/// Opens (or creates) the publish-subscribe service `name` of payload `T`.
+fn pubsub_service<T>(
+    node: &Node<Svc>,
+    name: &str,
+    qos: &Qos,
+) -> Result<PubSubService<T>, TransportError>
+where
+    T: core::fmt::Debug + ZeroCopySend + 'static,
+{
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(qos.max_publishers)
         .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(STATE_BUFFER)
-        .history_size(1)
+        .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
+        .history_size(qos.history_size)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(setup(names.joint_state.clone()))
+        .map_err(setup(name.to_owned()))
+}
+
+fn state_service(
+    node: &Node<Svc>,
+    names: &ServiceNames,
+) -> Result<PubSubService<JointState>, TransportError> {
+    pubsub_service(node, &names.joint_state, &STATE_QOS)
 }
 
 fn command_service(
     node: &Node<Svc>,
     names: &ServiceNames,
-) -> Result<CommandService, TransportError> {
-    node.service_builder(&service_name(&names.torque_command)?)
-        .publish_subscribe::<TorqueCommand>()
-        .max_publishers(MAX_COMMAND_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(COMMAND_BUFFER)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(setup(names.torque_command.clone()))
+) -> Result<PubSubService<TorqueCommand>, TransportError> {
+    pubsub_service(node, &names.torque_command, &COMMAND_QOS)
 }
 
 fn telemetry_service(
     node: &Node<Svc>,
     names: &ServiceNames,
-) -> Result<TelemetryService, TransportError> {
-    node.service_builder(&service_name(&names.telemetry)?)
-        .publish_subscribe::<Telemetry>()
-        .max_publishers(MAX_TELEMETRY_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(TELEMETRY_BUFFER)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(setup(names.telemetry.clone()))
+) -> Result<PubSubService<Telemetry>, TransportError> {
+    pubsub_service(node, &names.telemetry, &TELEMETRY_QOS)
 }
 
 type EventService = iceoryx2::service::port_factory::event::PortFactory<Svc>;
