@@ -7,7 +7,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nncomp::config::Config;
 use nncomp::control_law::Measurement;
-use nncomp::setup;
+use nncomp::{setup, sim};
 
 fn bench_cycle(c: &mut Criterion) {
     let config = Config::preset("tuned-case1").expect("preset");
@@ -15,20 +15,11 @@ fn bench_cycle(c: &mut Criterion) {
     let mut law = setup::control_law(&config);
     // Run 2 s in so that the state, the integrals and the NN are not trivial.
     let mut u = nalgebra::Vector2::zeros();
-    for k in 0..2000 {
-        let s = *plant.state();
-        let t_s = k as f64 * config.run.sample_period_s;
-        let meas = Measurement {
-            t_s,
-            q: s.q,
-            dq: s.dq,
-            lambda: s.lambda,
-        };
-        u = law
-            .update(&meas, &config.trajectory.at(t_s))
-            .expect("law")
+    for _ in 0..2000 {
+        u = sim::closed_loop_step(&config, &mut plant, &mut law)
+            .expect("closed loop")
+            .out
             .u;
-        plant.step(&u).expect("plant");
     }
     let s = *plant.state();
     let meas = Measurement {

@@ -17,7 +17,6 @@
 use std::process::Command;
 
 use nncomp::config::Config;
-use nncomp::control_law::Measurement;
 use nncomp::rt::clock::{Clock, MonotonicClock};
 use nncomp::rt::deadline::Wakeups;
 use nncomp::rt::setup::{self, RealtimeConfig};
@@ -89,23 +88,12 @@ fn law_alone(seconds: u64) -> (Percentiles, Percentiles) {
     let config = Config::preset("tuned-case1").expect("preset");
     let mut plant = nncomp::setup::plant(&config);
     let mut law = nncomp::setup::control_law(&config);
-    let dt = config.run.sample_period_s;
     // Record 12 s of closed-loop measurements to replay.
     let mut states = Vec::with_capacity(12_000);
-    for k in 0..12_000 {
-        let s = *plant.state();
-        let meas = Measurement {
-            t_s: k as f64 * dt,
-            q: s.q,
-            dq: s.dq,
-            lambda: s.lambda,
-        };
-        let u = law
-            .update(&meas, &config.trajectory.at(meas.t_s))
-            .expect("law")
-            .u;
-        plant.step(&u).expect("plant");
-        states.push(meas);
+    for _ in 0..12_000 {
+        let step =
+            nncomp::sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop");
+        states.push(step.meas);
     }
     std::thread::spawn(move || {
         let force = setup::apply(&settings(0));

@@ -224,6 +224,39 @@ pub fn cycle_count(config: &Config) -> u64 {
     }
 }
 
+/// One sample of the in-process loop: what was measured, what was desired,
+/// what the law computed.
+#[derive(Debug, Clone, Copy)]
+pub struct Step {
+    /// The plant's state and force at `t_k`.
+    pub meas: Measurement<2, 1>,
+    /// The trajectory at `t_k`.
+    pub desired: Desired<1, 1>,
+    /// The law's output, eqs. (24)-(28) with the NN of (32), (38)-(41).
+    pub out: ControlOutput<2, 1, 1>,
+}
+
+/// One sample of the in-process loop (see the module's doc): measures the
+/// plant at its time `t_k`, runs the law on it and integrates the plant over
+/// one sample under the torque held constant. Allocation-free.
+pub fn closed_loop_step(
+    config: &Config,
+    plant: &mut setup::FiveBarPlant,
+    law: &mut FiveBarLaw,
+) -> Result<Step, SimError> {
+    let state = *plant.state();
+    let desired = config.trajectory.at(state.t_s);
+    let meas = Measurement {
+        t_s: state.t_s,
+        q: state.q,
+        dq: state.dq,
+        lambda: state.lambda,
+    };
+    let out = law.update(&meas, &desired)?;
+    plant.step(&out.u)?;
+    Ok(Step { meas, desired, out })
+}
+
 /// Runs `config` in one process for `config.run.duration_s` and summarises
 /// the errors over `[window_from_s, duration]`. `preset` only labels the
 /// summary. With `record`, every sample is kept (the vector is allocated once,
@@ -240,17 +273,8 @@ pub fn simulate(
     let cycles = cycle_count(config);
     let mut tracker = Tracker::new(window_from_s, period, cycles, record);
     for _ in 0..cycles {
-        let state = *plant.state();
-        let desired = config.trajectory.at(state.t_s);
-        let meas = Measurement {
-            t_s: state.t_s,
-            q: state.q,
-            dq: state.dq,
-            lambda: state.lambda,
-        };
-        let out = law.update(&meas, &desired)?;
-        tracker.add(state.t_s, &desired, state.lambda[0], &out);
-        plant.step(&out.u)?;
+        let step = closed_loop_step(config, &mut plant, &mut law)?;
+        tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
     }
     Ok(tracker.finish(config, preset, cycles, &law))
 }

@@ -11,8 +11,7 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nncomp::config::Config;
-use nncomp::control_law::Measurement;
-use nncomp::setup;
+use nncomp::{setup, sim};
 
 struct Counting;
 
@@ -79,30 +78,17 @@ fn allocations_per_run(preset: &str, nn: bool) -> usize {
     let mut plant = setup::plant(&config);
     let mut law = setup::control_law(&config);
     assert_eq!(law.compensator().is_some(), nn);
-    let period = config.run.sample_period_s;
     let weights_before = law.nn_weight_norm();
 
-    let mut cycle = |k: u64| {
-        let s = *plant.state();
-        let t_s = k as f64 * period;
-        let meas = Measurement {
-            t_s,
-            q: s.q,
-            dq: s.dq,
-            lambda: s.lambda,
-        };
-        let out = law
-            .update(&meas, &config.trajectory.at(t_s))
-            .expect("control law");
-        plant.step(&out.u).expect("plant step");
-        black_box(out);
+    let mut cycle = || {
+        black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
     };
-    for k in 0..WARM_UP {
-        cycle(k);
+    for _ in 0..WARM_UP {
+        cycle();
     }
     let n = allocations_in(|| {
-        for k in WARM_UP..WARM_UP + CYCLES {
-            cycle(k);
+        for _ in 0..CYCLES {
+            cycle();
         }
     });
 

@@ -9,7 +9,6 @@ use nalgebra::{Vector1, Vector2};
 use proptest::prelude::*;
 
 use nncomp::config::Config;
-use nncomp::control_law::Measurement;
 use nncomp::model::five_bar::{
     ElbowBranch, FiveBarDynamics, FiveBarKinematics, PRINTED_CORIOLIS_COEFFICIENT,
 };
@@ -197,19 +196,9 @@ fn constraint_drift_stays_at_round_off_over_60_s() {
     let period = config.run.sample_period_s;
     let (mut drift, mut velocity_drift) = (0.0_f64, 0.0_f64);
     let mut r_p_range = (f64::INFINITY, f64::NEG_INFINITY);
-    for k in 0..60_000u64 {
+    for _ in 0..60_000u64 {
+        nncomp::sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop");
         let s = *plant.state();
-        let t_s = k as f64 * period;
-        let meas = Measurement {
-            t_s,
-            q: s.q,
-            dq: s.dq,
-            lambda: s.lambda,
-        };
-        let out = law
-            .update(&meas, &config.trajectory.at(t_s))
-            .expect("control law");
-        let s = *plant.step(&out.u).expect("plant step");
         let kin = plant.kinematics();
         drift = drift.max(kin.constraint(&s.q)[0].abs());
         velocity_drift = velocity_drift.max((kin.constraint_jacobian(&s.q) * s.dq)[0].abs());
