@@ -1,5 +1,6 @@
 //! One control cycle (eqs. 24-28 with the NN of eqs. 32, 38-41) and one plant
-//! sample (10 RK4 substeps with projection), each from the same fixed state.
+//! sample (10 RK4 substeps with projection), each from the same fixed state;
+//! and the controller's once-a-second statistics.
 //! Numbers go to docs/PERFORMANCE.md.
 
 use std::hint::black_box;
@@ -7,6 +8,7 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nncomp::config::Config;
 use nncomp::control_law::Measurement;
+use nncomp::rt::stats::CycleHistograms;
 use nncomp::{setup, sim};
 
 fn bench_cycle(c: &mut Criterion) {
@@ -70,5 +72,33 @@ fn bench_cycle(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_cycle);
+/// The controller's once-a-second statistics: percentiles of the window's
+/// eight histograms (1000 cycles recorded in each), then their reset. It
+/// runs on the loop's thread after that cycle's command is published.
+fn bench_window_statistics(c: &mut Criterion) {
+    let mut filled = CycleHistograms::default();
+    for k in 0..1000u64 {
+        let v = 1000 + (k * 7919) % 50_000;
+        filled.wake_lateness.record_ns(10 * v);
+        filled.execution.record_ns(v);
+        filled.state_age.record_ns(900_000 + v);
+        filled.round_trip.record_ns(999_000 + v);
+        filled.period.record_ns(999_000 + v);
+        filled.phase_receive.record_ns(v / 3);
+        filled.phase_law.record_ns(v / 3);
+        filled.phase_publish.record_ns(v / 3);
+    }
+    c.bench_function("window_statistics_summary_and_reset", |b| {
+        b.iter_batched_ref(
+            || filled.clone(),
+            |h| {
+                black_box(h.summary());
+                h.reset();
+            },
+            BatchSize::LargeInput,
+        )
+    });
+}
+
+criterion_group!(benches, bench_cycle, bench_window_statistics);
 criterion_main!(benches);
