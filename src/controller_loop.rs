@@ -595,10 +595,10 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
 
     /// Touches what the next cycle will touch, so that it finds it in the
     /// caches: after a 1 ms sleep the law alone runs 1.6-2x slower at the
-    /// median and 4-6x at p99 than back to back (benches/jitter.rs). Runs the law on
-    /// the last measurement in a scratch copy (no effect on the real law)
-    /// and lets the ports touch their queues without taking or sending
-    /// anything. Allocation-free.
+    /// median and 4-7x at p99 than back to back (benches/jitter.rs). Runs
+    /// the law on the last measurement in a scratch copy (no effect on the
+    /// real law) and lets the ports touch their queues without taking or
+    /// sending anything. Allocation-free.
     fn warm_up(&mut self) {
         self.ports.warm_up();
         if let Some(meas) = self.last_measurement {

@@ -288,7 +288,8 @@ impl TimingSummary {
 }
 
 /// `nncomp-controller`: runs the configured duration (`inf`: until a
-/// signal; a signal also stops a finite one early) and exits 0; 1 after a fault or a lost plant, 2 for bad input.
+/// signal; a signal also stops a finite one early) and exits 0; 1 after a
+/// fault or a lost plant, 2 for bad input.
 pub fn controller_main(args: ControllerArgs) -> ExitCode {
     let stop = match signals::install() {
         Ok(stop) => stop,
