@@ -601,6 +601,36 @@ fn a_controller_with_an_infinite_duration_runs_until_stopped() {
     assert_eq!(c["error"], Value::Null, "{c}");
     let cycles = u64_of(&c, "cycles");
     assert!(cycles > 0, "{c}");
+    // The timing events: windows while running, one for the whole run at
+    // the end, each with its statistics as structured fields.
+    let events: Vec<Value> = controller
+        .stderr()
+        .lines()
+        .filter_map(|line| log_event(line, "controller timing"))
+        .collect();
+    let scopes = |scope: &str| events.iter().filter(|e| e["scope"] == scope).count();
+    assert!(scopes("window") >= 1, "{events:?}");
+    assert_eq!(scopes("run"), 1, "{events:?}");
+    let last = events.last().expect("a timing event");
+    assert_eq!(last["scope"], "run", "the whole run's event comes last");
+    assert_eq!(last["cycles"].as_u64(), Some(cycles), "{last}");
+    for field in [
+        "wake_lateness_p50_us",
+        "wake_lateness_p99_us",
+        "execution_p99_us",
+        "exec_receive_p99_us",
+        "exec_law_p99_us",
+        "exec_publish_p99_us",
+        "round_trip_p99_us",
+        "deadline_misses",
+        "skipped_periods",
+        "states_stale",
+    ] {
+        assert!(
+            events.iter().all(|e| e[field].is_number()),
+            "`{field}` missing from a timing event: {events:?}"
+        );
+    }
     // The summary says how long it ran, not `inf` (JSON has no infinity).
     assert_eq!(c["duration_s"].as_f64(), Some(cycles as f64 * 1e-3), "{c}");
     plant.signal(libc::SIGTERM);
