@@ -201,7 +201,14 @@ pub fn plant_main(args: PlantArgs) -> ExitCode {
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };
-    print_summary(&summary, args.common.json, || plant_table(&summary));
+    print_summary(&summary, args.common.json, || {
+        let realtime = serde_json::to_value(&summary.realtime).unwrap_or_default();
+        format!(
+            "{}realtime               {}\n",
+            plant_table(&summary),
+            report::realtime_text(&realtime)
+        )
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -353,9 +360,10 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         error: result.as_ref().err().map(|e| e.to_string()),
     };
     print_summary(&summary, args.common.json, || {
-        let mut text = report::summary_table(&summary.tracking);
-        text.push_str(&report::timing_table(&summary.timing.percentiles));
-        text
+        // The same table as `nncomp run`'s, without the plant's part.
+        serde_json::to_value(&summary)
+            .map(|v| report::run_table(&v))
+            .unwrap_or_default()
     });
     if result.is_ok() {
         ExitCode::SUCCESS

@@ -77,11 +77,22 @@ pub fn run_table(v: &serde_json::Value) -> String {
         if let Ok(t) = serde_json::from_value::<crate::rt::stats::CycleTiming>(t.clone()) {
             out.push_str(&timing_table(&t));
         }
-        for key in ["deadline_misses", "skipped_periods", "stale_states"] {
+        for key in [
+            "deadline_misses",
+            "skipped_periods",
+            "stale_states",
+            "warm_ups",
+        ] {
             if let Some(x) = t.get(key) {
                 let _ = writeln!(out, "{:<22} {x}", key.replace('_', " "));
             }
         }
+    }
+    if let Some(r) = v.get("realtime") {
+        let _ = writeln!(out, "realtime controller    {}", realtime_text(r));
+    }
+    if let Some(r) = v.get("plant").and_then(|p| p.get("realtime")) {
+        let _ = writeln!(out, "realtime plant         {}", realtime_text(r));
     }
     if let Some(p) = v.get("plant").filter(|p| p.is_object()) {
         let n = |k: &str| p.get(k).and_then(serde_json::Value::as_u64).unwrap_or(0);
@@ -99,6 +110,47 @@ pub fn run_table(v: &serde_json::Value) -> String {
         );
     }
     out
+}
+
+/// The real-time settings in force (a summary's `realtime` object) in one
+/// line, e.g. `FIFO 80, CPUs [1], mlockall, cpu_dma_latency 0`, with what
+/// the system refused.
+pub fn realtime_text(r: &serde_json::Value) -> String {
+    let mut parts = Vec::new();
+    match r.get("fifo_priority").and_then(serde_json::Value::as_u64) {
+        Some(p) => parts.push(format!("FIFO {p}")),
+        None => parts.push("SCHED_OTHER".to_owned()),
+    }
+    if let Some(cpus) = r
+        .get("cpu_affinity")
+        .and_then(serde_json::Value::as_array)
+        .filter(|a| !a.is_empty())
+    {
+        parts.push(format!("CPUs {}", serde_json::Value::Array(cpus.clone())));
+    }
+    if r.get("mlockall") == Some(&serde_json::Value::Bool(true)) {
+        parts.push("mlockall".to_owned());
+    }
+    if r.get("cpu_dma_latency_zero") == Some(&serde_json::Value::Bool(true)) {
+        parts.push("cpu_dma_latency 0".to_owned());
+    }
+    if let Some(m) = r
+        .get("spin_margin_us")
+        .and_then(serde_json::Value::as_u64)
+        .filter(|&m| m > 0)
+    {
+        parts.push(format!("spin {m} us"));
+    }
+    let mut text = parts.join(", ");
+    if let Some(refused) = r
+        .get("refused")
+        .and_then(serde_json::Value::as_array)
+        .filter(|a| !a.is_empty())
+    {
+        let reasons: Vec<&str> = refused.iter().filter_map(|x| x.as_str()).collect();
+        text.push_str(&format!("; refused: {}", reasons.join("; ")));
+    }
+    text
 }
 
 /// The timing percentiles as a small table (us).
@@ -328,4 +380,30 @@ fn draw(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn realtime_settings_read_as_one_line_with_the_refusals() {
+        let granted = serde_json::json!({
+            "mlockall": true, "fifo_priority": 80, "cpu_affinity": [1],
+            "cpu_dma_latency_zero": true, "spin_margin_us": 50, "refused": []
+        });
+        assert_eq!(
+            realtime_text(&granted),
+            "FIFO 80, CPUs [1], mlockall, cpu_dma_latency 0, spin 50 us"
+        );
+        let refused = serde_json::json!({
+            "mlockall": false, "fifo_priority": null, "cpu_affinity": [],
+            "cpu_dma_latency_zero": false, "spin_margin_us": 0,
+            "refused": ["SCHED_FIFO 80: Operation not permitted"]
+        });
+        assert_eq!(
+            realtime_text(&refused),
+            "SCHED_OTHER; refused: SCHED_FIFO 80: Operation not permitted"
+        );
+    }
 }
