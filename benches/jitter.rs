@@ -1,9 +1,9 @@
 //! The controller's real-time loop against a plain absolute-deadline
 //! sleeper, measured the same way, in the same run, with the same real-time
 //! settings in force (SCHED_FIFO 80, mlockall, CPU 1, cpu_dma_latency 0).
-//! Three settings: the default (sleep to the deadline); a cache warm-up
-//! 50 us before the deadline, then a sleep to it; and the warm-up with a
-//! 50 us spin to the deadline. The sleeper wakes at the same points (doing
+//! Three settings: no warm-up (a plain sleep to the deadline); the default
+//! cache warm-up 50 us before the deadline, then a sleep to it; and the
+//! warm-up with a 50 us spin to the deadline. The sleeper wakes at the same points (doing
 //! nothing where the controller warms up). Also the
 //! control law alone after a sleep and back to back (the machine's floor for
 //! the execution time), and cyclictest from rt-tests where it is installed.

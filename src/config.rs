@@ -201,7 +201,8 @@ pub struct ControllerConfig {
     /// a scratch copy and touches the transport's ports, then waits for the
     /// deadline (sleeping, or spinning its last `realtime.spin_margin_us`),
     /// so that the cycle itself finds code and data in the caches
-    /// (docs/PERFORMANCE.md measures it). Default 0. Range [0, 500].
+    /// (docs/PERFORMANCE.md measures it: execution p99 about halved on the
+    /// project's VMs). Default 50. Range [0, 500].
     pub warm_up_us: u32,
     /// When the plant is lost: `exit` (status 1, default) or `wait` for it.
     pub on_plant_lost: OnPlantLost,
@@ -231,7 +232,7 @@ impl Default for ControllerConfig {
             lockstep_timeout_s: 2.0,
             log_interval_s: 1.0,
             budget_us: 0,
-            warm_up_us: 0,
+            warm_up_us: 50,
             on_plant_lost: OnPlantLost::Exit,
             on_plant_return: OnPlantReturn::Reset,
             max_position_error_m: 0.5,

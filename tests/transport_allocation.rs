@@ -110,6 +110,8 @@ fn armed_allocations(mode: Mode, warm_up: bool, instance: &str) -> Counts {
     if warm_up {
         settings.warm_up_ns = 50_000;
         settings.spin_margin_ns = 20_000;
+    } else {
+        settings.warm_up_ns = 0;
     }
     let mut controller = ControllerLoop::new(
         &config,
