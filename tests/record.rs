@@ -4,8 +4,6 @@
 
 mod support;
 
-use std::time::Duration;
-
 use support::{instance, run_ok, Proc, Scratch, CONTROLLER, NNCOMP, PLANT};
 
 #[test]
@@ -34,9 +32,12 @@ fn record_writes_the_telemetry_of_a_run_and_plot_draws_it() {
             "1",
         ],
     );
-    // Give the recorder time to subscribe before the controller starts
-    // publishing (the telemetry service has no history).
-    std::thread::sleep(Duration::from_millis(500));
+    // The recorder must have subscribed before the controller publishes (the
+    // telemetry service has no history, and a lockstep second takes a few
+    // ms): it says so once its subscriber exists.
+    recorder.wait_for_log("the recorder subscribed", |line| {
+        line.starts_with("recording ")
+    });
     run_ok(
         &scratch,
         "controller",
