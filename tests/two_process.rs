@@ -636,3 +636,27 @@ fn a_controller_with_an_infinite_duration_runs_until_stopped() {
     plant.signal(libc::SIGTERM);
     plant.wait_for_code(0);
 }
+
+#[test]
+fn nncomp_run_with_an_infinite_duration_stops_cleanly_on_sigterm() {
+    let _ipc = exclusive();
+    let scratch = Scratch::new(&instance("run-forever"));
+    let mut run = Proc::spawn(
+        &scratch,
+        "run-forever",
+        NNCOMP,
+        &["run", "--realtime", "--json", "--duration", "inf"],
+    );
+    // The daemons' logs come through `nncomp run`'s stderr.
+    run.wait_for_log("a timing window", |line| {
+        line.contains("controller timing") && line.contains("window")
+    });
+    run.signal(libc::SIGTERM);
+    run.wait_for_code(0);
+    let v = run.json();
+    assert_eq!(v["error"], Value::Null, "{v}");
+    let cycles = u64_of(&v, "cycles");
+    assert!(cycles > 0, "{v}");
+    assert_eq!(v["duration_s"].as_f64(), Some(cycles as f64 * 1e-3), "{v}");
+    assert_eq!(v["plant"]["error"], Value::Null, "{v}");
+}
