@@ -617,7 +617,11 @@ fn a_controller_with_an_infinite_duration_runs_until_stopped() {
     for field in [
         "wake_lateness_p50_us",
         "wake_lateness_p99_us",
+        "wake_lateness_p999_us",
+        "wake_lateness_max_us",
         "execution_p99_us",
+        "execution_p999_us",
+        "period_p99_us",
         "exec_receive_p99_us",
         "exec_law_p99_us",
         "exec_publish_p99_us",
