@@ -614,18 +614,25 @@ fn a_controller_with_an_infinite_duration_runs_until_stopped() {
     let last = events.last().expect("a timing event");
     assert_eq!(last["scope"], "run", "the whole run's event comes last");
     assert_eq!(last["cycles"].as_u64(), Some(cycles), "{last}");
+    // The fields README.md lists for log collectors.
     for field in [
+        "cycles",
         "wake_lateness_p50_us",
         "wake_lateness_p99_us",
         "wake_lateness_p999_us",
         "wake_lateness_max_us",
+        "execution_p50_us",
         "execution_p99_us",
         "execution_p999_us",
-        "period_p99_us",
+        "execution_max_us",
         "exec_receive_p99_us",
         "exec_law_p99_us",
         "exec_publish_p99_us",
+        "state_age_p50_us",
+        "round_trip_p50_us",
         "round_trip_p99_us",
+        "period_p99_us",
+        "period_max_us",
         "deadline_misses",
         "skipped_periods",
         "states_stale",
