@@ -6,15 +6,15 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use nncomp::config::Config;
-use nncomp::control_law::Measurement;
+use nncomp::controller::control_law::Measurement;
+use nncomp::experiment::Config;
 use nncomp::rt::stats::CycleHistograms;
-use nncomp::{setup, sim};
+use nncomp::sim;
 
 fn bench_cycle(c: &mut Criterion) {
     let config = Config::preset("tuned-case1").expect("preset");
-    let mut plant = setup::plant(&config);
-    let mut law = setup::control_law(&config);
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
     // Run 2 s in so that the state, the integrals and the NN are not trivial.
     let mut u = nalgebra::Vector2::zeros();
     for _ in 0..2000 {
@@ -47,7 +47,7 @@ fn bench_cycle(c: &mut Criterion) {
 
     let mut no_nn_config = config.clone();
     no_nn_config.controller.nn.enabled = false;
-    let law_no_nn = setup::control_law(&no_nn_config);
+    let law_no_nn = no_nn_config.control_law();
     c.bench_function("control_cycle_without_nn", |b| {
         b.iter_batched_ref(
             || law_no_nn.clone(),

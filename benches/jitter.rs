@@ -16,10 +16,10 @@
 
 use std::process::Command;
 
-use nncomp::config::Config;
+use nncomp::experiment::Config;
 use nncomp::rt::clock::{Clock, MonotonicClock};
 use nncomp::rt::deadline::Wakeups;
-use nncomp::rt::setup::{self, RealtimeConfig};
+use nncomp::rt::process::{self as setup, RealtimeConfig};
 use nncomp::rt::stats::{CycleTiming, DurationHistogram, Percentiles};
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -86,8 +86,8 @@ fn plain_sleeper(seconds: u64, w: Waiting) -> Percentiles {
 /// same settings. Returns (after a sleep, back to back).
 fn law_alone(seconds: u64) -> (Percentiles, Percentiles) {
     let config = Config::preset("tuned-case1").expect("preset");
-    let mut plant = nncomp::setup::plant(&config);
-    let mut law = nncomp::setup::control_law(&config);
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
     // Record 12 s of closed-loop measurements to replay.
     let mut states = Vec::with_capacity(12_000);
     for _ in 0..12_000 {
@@ -100,7 +100,7 @@ fn law_alone(seconds: u64) -> (Percentiles, Percentiles) {
         assert!(force.refused.is_empty(), "refused: {:?}", force.refused);
         let clock = MonotonicClock;
         let timed = |sleep: bool| {
-            let mut law = nncomp::setup::control_law(&config);
+            let mut law = config.control_law();
             let mut h = DurationHistogram::new();
             let mut deadline = clock.now_ns() + PERIOD_NS;
             for k in 0..seconds as usize * 1000 {

@@ -7,7 +7,7 @@
 use std::process::{Command, Stdio};
 use std::time::Instant;
 
-use nncomp::config::Config;
+use nncomp::experiment::Config;
 
 const RUNS: usize = 5;
 const DURATION_S: f64 = 20.0;

@@ -1,52 +1,29 @@
 //! # nncomp: an on-line neural-network compensator for a constrained robot
 //!
-//! This crate implements the controller of *On-line Neural Network
-//! Compensator for Constrained Robot Manipulators* for the paper's two-joint
-//! five-bar robot pressing on a rigid wall, together with a plant simulator
-//! that stands in for the robot.
-//!
-//! ## How the parts fit
-//!
-//! Data flows one way through the layers:
+//! This is the tool on top of the workspace. It implements nothing of the
+//! paper itself; it composes the two sides:
 //!
 //! ```text
-//! model          M, C, g; Phi, J, Psi, P; inverse kinematics   (eqs. 1-9, 43-48)
-//!   |-- plant        constrained integrator + force sensor     (eqs. 1, 6)
-//!   `-- task_space   Q, dQ/dt, Mbar, Cbar, gbar, E1/E2          (eqs. 10-21)
-//!         `-- control_law + compensator                         (eqs. 24-28, 32, 38-41)
-//! trajectory     desired position and force over time
-//! config         TOML schema, defaults, validation, presets
-//! setup          config -> plant and control law for the five-bar
-//! sim            the in-process sampled-data loop and its summary
-//! report         summary table, CSV, figures
+//! nncomp-core        model, task space, trajectory, wire, transport, rt   (eqs. 1-21, 43-48)
+//!   |-- nncomp-plant       Bridge trait, PlantRuntime, sim and mock bridges (eqs. 1-6)
+//!   `-- nncomp-controller  control law, NN, controller loop                 (eqs. 24-41)
+//! nncomp (this crate)
+//!   experiment   one file = run + robot + plant + controller + trajectory, validated together
+//!   sim          the in-process sampled-data loop (plant and law, no transport)
+//!   launcher     `nncomp run`: the two daemons as child processes
+//!   report       tables, CSV, figures
 //! ```
 //!
 //! The plant only ever sees the *true* dynamics; the control law only ever
-//! sees the *nominal* dynamics of its preset. Both share the exact kinematics.
-//! The control law and the compensator are generic over a robot with `N`
-//! joints, `M` constraints and `P = N - M` free coordinates, through the traits
-//! of [`model`].
-//!
-//! ## Real-time discipline
-//!
-//! [`control_law::ControlLaw::update`] and [`plant::ConstrainedPlant::step`]
-//! are the per-cycle paths: fixed-size nalgebra types, no allocation, no
-//! locks, no I/O. `tests/allocation.rs` proves it with a counting allocator.
+//! sees the *nominal* dynamics of its preset. Both share the exact
+//! kinematics. The shared crates are re-exported under their old paths
+//! (`nncomp::wire`, `nncomp::transport`, ...) for the tests and tools.
 
-pub mod compensator;
-pub mod config;
-pub mod control_law;
-pub mod controller_loop;
-pub mod daemon;
+pub mod experiment;
 pub mod launcher;
-pub mod model;
-pub mod plant;
-pub mod plant_loop;
 pub mod report;
-pub mod rt;
-pub mod setup;
 pub mod sim;
-pub mod task_space;
-pub mod trajectory;
-pub mod transport;
-pub mod wire;
+
+pub use nncomp_controller as controller;
+pub use nncomp_core::{model, rt, settings, task_space, trajectory, transport, wire};
+pub use nncomp_plant as plant;

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use nncomp::config::{Config, PRESETS};
+use nncomp::experiment::{Config, PRESETS};
 use nncomp::launcher::{self, RunRequest};
 use nncomp::rt::signals;
 use nncomp::sim::{self, SimRun};
@@ -162,6 +162,7 @@ fn main() -> ExitCode {
 fn run_sim(args: &SimArgs) -> Result<(), String> {
     let config = args.exp.config()?;
     config
+        .run
         .require_finite_duration("`nncomp sim`, which has no other end")
         .map_err(|e| e.to_string())?;
     let record = args.exp.csv.is_some() || args.plot.is_some();
@@ -215,6 +216,7 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
     let config = args.exp.config()?;
     if args.exp.csv.is_some() || args.plot.is_some() {
         config
+            .run
             .require_finite_duration(
                 "--csv and --plot: they keep every sample, in memory allocated before the run",
             )

@@ -1,74 +1,19 @@
 //! The in-process sampled-data loop: at each sample `k` the controller reads
 //! the plant's state and force at `t_k = k T`, computes `u_k`, and the plant
-//! integrates `[t_k, t_k+1]` under `u_k` held constant.
+//! integrates `[t_k, t_k+1]` under `u_k` held constant. The tool composes
+//! both sides here without the transport; a lockstep run through the two
+//! processes computes the same numbers to the last bit.
 
-use serde::Serialize;
+use nncomp_controller::build::FiveBarLaw;
+use nncomp_controller::control_law::{ControlFault, ControlOutput, Measurement};
+use nncomp_controller::tracking::Tracker;
+use nncomp_core::trajectory::Desired;
+use nncomp_plant::sim::integrator::PlantFault;
+use nncomp_plant::sim::FiveBarPlant;
 
-use crate::config::Config;
-use crate::control_law::{ControlFault, ControlOutput, Measurement};
-use crate::plant::PlantFault;
-use crate::setup::{self, FiveBarLaw};
-use crate::trajectory::Desired;
+use crate::experiment::Config;
 
-/// One row of the recorded time series (SI units).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Sample {
-    /// Time in s.
-    pub t: f64,
-    /// Position along the wall in m.
-    pub r_p: f64,
-    /// Desired position in m.
-    pub r_pd: f64,
-    /// Measured contact force in N.
-    pub lambda: f64,
-    /// Desired contact force in N.
-    pub lambda_d: f64,
-    /// Position error in m.
-    pub e_p: f64,
-    /// Force error `lambda - lambda_d` in N.
-    pub force_error: f64,
-    /// Filtered error `s` in m/s.
-    pub s: f64,
-    /// NN output, joint 1, in N m.
-    pub v1: f64,
-    /// NN output, joint 2, in N m.
-    pub v2: f64,
-    /// Torque command, joint 1, in N m.
-    pub u1: f64,
-    /// Torque command, joint 2, in N m.
-    pub u2: f64,
-}
-
-/// What a run is summarised by (the `--json` object of `nncomp sim`).
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-pub struct Summary {
-    /// Preset the run was built from.
-    pub preset: String,
-    /// Whether the NN was in the loop.
-    pub nn: bool,
-    /// Simulated duration in s.
-    pub duration_s: f64,
-    /// Start of the error window in s.
-    pub window_from_s: f64,
-    /// Control cycles run.
-    pub cycles: u64,
-    /// RMS of `e_p` over the window in m.
-    pub position_error_rms_m: f64,
-    /// Max of `|e_p|` over the window in m.
-    pub position_error_max_m: f64,
-    /// RMS of `lambda - lambda_d` over the window in N.
-    pub force_error_rms_n: f64,
-    /// Max of `|lambda - lambda_d|` over the window in N.
-    pub force_error_max_n: f64,
-    /// RMS of `s` over the window in m/s.
-    pub s_rms: f64,
-    /// Max `|Phi|` over the whole run in m.
-    pub constraint_drift_max_m: f64,
-    /// Norm of all NN weights at the end (0 without NN).
-    pub nn_weight_norm: f64,
-    /// Whether the NN froze (non-finite weights or norm bound).
-    pub nn_frozen: bool,
-}
+pub use nncomp_controller::tracking::{Run as SimRun, Sample, Summary, WindowStats};
 
 /// Why a run stopped early.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -79,149 +24,6 @@ pub enum SimError {
     /// The plant could not take a step.
     #[error("plant fault: {0}")]
     Plant(#[from] PlantFault),
-}
-
-/// Running sums of the error statistics over a time window; constant size.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct WindowStats {
-    count: u64,
-    e_p_sq: f64,
-    e_p_max: f64,
-    force_sq: f64,
-    force_max: f64,
-    s_sq: f64,
-    drift_max: f64,
-}
-
-impl WindowStats {
-    /// Adds a sample; `in_window` says whether it counts for the error sums
-    /// (the constraint drift counts always).
-    pub fn add(&mut self, sample: &Sample, r_f: f64, in_window: bool) {
-        self.drift_max = self.drift_max.max(r_f.abs());
-        if in_window {
-            self.count += 1;
-            self.e_p_sq += sample.e_p * sample.e_p;
-            self.e_p_max = self.e_p_max.max(sample.e_p.abs());
-            self.force_sq += sample.force_error * sample.force_error;
-            self.force_max = self.force_max.max(sample.force_error.abs());
-            self.s_sq += sample.s * sample.s;
-        }
-    }
-
-    fn rms(sum_sq: f64, n: u64) -> f64 {
-        if n == 0 {
-            0.0
-        } else {
-            (sum_sq / n as f64).sqrt()
-        }
-    }
-}
-
-/// The result of [`simulate`].
-#[derive(Debug, Clone)]
-pub struct SimRun {
-    /// The summary numbers.
-    pub summary: Summary,
-    /// Every sample, when recording was asked for (empty otherwise).
-    pub samples: Vec<Sample>,
-}
-
-/// Accumulates the tracking statistics (and optionally the samples) of a
-/// run, one control cycle at a time. The in-process simulator and the
-/// controller daemon both use it, so their summaries are computed by the
-/// same code.
-#[derive(Debug, Clone)]
-pub struct Tracker {
-    stats: WindowStats,
-    window_from_s: f64,
-    period_s: f64,
-    samples: Vec<Sample>,
-    record: bool,
-}
-
-impl Tracker {
-    /// A tracker for up to `cycles` cycles; with `record`, room for every
-    /// sample is allocated here, so that [`Tracker::add`] never allocates.
-    pub fn new(window_from_s: f64, period_s: f64, cycles: u64, record: bool) -> Self {
-        Self {
-            stats: WindowStats::default(),
-            window_from_s,
-            period_s,
-            samples: Vec::with_capacity(if record { cycles as usize } else { 0 }),
-            record,
-        }
-    }
-
-    /// Adds one cycle: the time of the state, the desired values, the
-    /// measured force and what the law computed. Real-time safe while fewer
-    /// than `cycles` samples have been added.
-    pub fn add(
-        &mut self,
-        t_s: f64,
-        desired: &Desired<1, 1>,
-        lambda: f64,
-        out: &ControlOutput<2, 1, 1>,
-    ) -> Sample {
-        let sample = Sample {
-            t: t_s,
-            r_p: out.r_p[0],
-            r_pd: desired.r_pd[0],
-            lambda,
-            lambda_d: desired.lambda_d[0],
-            e_p: out.e_p[0],
-            force_error: out.force_error[0],
-            s: out.s[0],
-            v1: out.v[0],
-            v2: out.v[1],
-            u1: out.u[0],
-            u2: out.u[1],
-        };
-        let in_window = t_s >= self.window_from_s - 1e-9 * self.period_s;
-        self.stats.add(&sample, out.r_f[0], in_window);
-        if self.record && self.samples.len() < self.samples.capacity() {
-            self.samples.push(sample);
-        }
-        sample
-    }
-
-    /// The summary of what was added, and the samples.
-    pub fn finish(self, config: &Config, preset: &str, cycles: u64, law: &FiveBarLaw) -> SimRun {
-        let (stats, n) = (self.stats, self.stats.count);
-        SimRun {
-            summary: Summary {
-                preset: preset.to_owned(),
-                nn: config.controller.nn.enabled,
-                // A run until stopped reports how long it ran.
-                duration_s: if config.run.duration_s.is_finite() {
-                    config.run.duration_s
-                } else {
-                    cycles as f64 * config.run.sample_period_s
-                },
-                window_from_s: self.window_from_s,
-                cycles,
-                position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
-                position_error_max_m: stats.e_p_max,
-                force_error_rms_n: WindowStats::rms(stats.force_sq, n),
-                force_error_max_n: stats.force_max,
-                s_rms: WindowStats::rms(stats.s_sq, n),
-                constraint_drift_max_m: stats.drift_max,
-                nn_weight_norm: law.nn_weight_norm(),
-                nn_frozen: law.nn_frozen().is_some(),
-            },
-            samples: self.samples,
-        }
-    }
-}
-
-/// Number of control cycles of `config`'s run; `u64::MAX` for a run until
-/// stopped (`run.duration_s = inf`).
-pub fn cycle_count(config: &Config) -> u64 {
-    let d = config.run.duration_s;
-    if d.is_finite() {
-        (d / config.run.sample_period_s).round() as u64
-    } else {
-        u64::MAX
-    }
 }
 
 /// One sample of the in-process loop: what was measured, what was desired,
@@ -241,7 +43,7 @@ pub struct Step {
 /// one sample under the torque held constant. Allocation-free.
 pub fn closed_loop_step(
     config: &Config,
-    plant: &mut setup::FiveBarPlant,
+    plant: &mut FiveBarPlant,
     law: &mut FiveBarLaw,
 ) -> Result<Step, SimError> {
     let state = *plant.state();
@@ -267,14 +69,14 @@ pub fn simulate(
     window_from_s: f64,
     record: bool,
 ) -> Result<SimRun, SimError> {
-    let mut plant = setup::plant(config);
-    let mut law = setup::control_law(config);
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
     let period = config.run.sample_period_s;
-    let cycles = cycle_count(config);
+    let cycles = config.run.cycle_count();
     let mut tracker = Tracker::new(window_from_s, period, cycles, record);
     for _ in 0..cycles {
         let step = closed_loop_step(config, &mut plant, &mut law)?;
         tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
     }
-    Ok(tracker.finish(config, preset, cycles, &law))
+    Ok(tracker.finish(preset, &config.run, cycles, &law))
 }

@@ -10,8 +10,8 @@ use std::cell::Cell;
 use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use nncomp::config::Config;
-use nncomp::{setup, sim};
+use nncomp::experiment::Config;
+use nncomp::sim;
 
 struct Counting;
 
@@ -75,8 +75,8 @@ const CYCLES: u64 = 5000;
 fn allocations_per_run(preset: &str, nn: bool) -> usize {
     let mut config = Config::preset(preset).expect("preset loads");
     config.controller.nn.enabled = nn;
-    let mut plant = setup::plant(&config);
-    let mut law = setup::control_law(&config);
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
     assert_eq!(law.compensator().is_some(), nn);
     let weights_before = law.nn_weight_norm();
 

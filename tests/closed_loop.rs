@@ -1,7 +1,7 @@
 //! The closed loop of Section 5 reproduces the NN's benefit with the tuned
 //! presets, and runs are deterministic (issue: "What must hold").
 
-use nncomp::config::Config;
+use nncomp::experiment::Config;
 use nncomp::sim::{simulate, Summary};
 
 const WINDOW_FROM_S: f64 = 6.0;

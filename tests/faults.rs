@@ -159,7 +159,7 @@ mod observe {
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-use nncomp::config::Config;
+use nncomp::experiment::Config;
 use nncomp::rt::clock::monotonic_ns;
 use nncomp::transport::{ControllerPorts, PlantPorts};
 use nncomp::wire::{
@@ -872,10 +872,24 @@ enum Source {
     Duration(&'static str),
 }
 
+/// Which programs read the section an invalid input is in. Each daemon
+/// validates the sections it reads (its own and the shared ones) and keeps
+/// the other side's as an unread table; `nncomp run` validates them all.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Readers {
+    /// `[run]`, `[robot]`, presets: everyone.
+    All,
+    /// `[controller]`, `[trajectory]`: the controller and `nncomp`.
+    ControllerSide,
+    /// `[plant]`: the plant and `nncomp`.
+    PlantSide,
+}
+
 /// One invalid input, and what the error must contain.
 struct BadInput {
     what: &'static str,
     source: Source,
+    readers: Readers,
     expected: &'static [&'static str],
 }
 
@@ -883,56 +897,67 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "a negative sample period",
         source: Source::Toml("[run]\nsample_period_s = -0.001\n"),
+        readers: Readers::All,
         expected: &["`run.sample_period_s` = -0.001", "must be in [1e-5, 0.1]"],
     },
     BadInput {
         what: "a negative lambda1",
         source: Source::Toml("[controller]\nlambda1 = -2.5\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.lambda1` = -2.5", "must be > 0"],
     },
     BadInput {
         what: "a negative lambda2",
         source: Source::Toml("[controller]\nlambda2 = -0.5\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.lambda2` = -0.5", "must be >= 0"],
     },
     BadInput {
         what: "a negative k_d",
         source: Source::Toml("[controller]\nk_d = -1.5\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.k_d` = -1.5", "must be > 0"],
     },
     BadInput {
         what: "a negative k_f",
         source: Source::Toml("[controller]\nk_f = -3.0\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.k_f` = -3", "must be in [0, 1/T = 1000)"],
     },
     BadInput {
         what: "zero hidden units",
         source: Source::Toml("[controller.nn]\nhidden = 0\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.nn.hidden` = 0", "must be in [1, 32]"],
     },
     BadInput {
         what: "zero delay-line taps",
         source: Source::Toml("[controller.nn]\ntaps = 0\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.nn.taps` = 0", "must be in [1, 6]"],
     },
     BadInput {
         what: "zero NN outputs",
         source: Source::Toml("[controller.nn]\noutputs = 0\n"),
+        readers: Readers::ControllerSide,
         expected: &["`controller.nn.outputs` = 0", "must be 2"],
     },
     BadInput {
         what: "an unknown key",
         source: Source::Toml("[controller]\nk_dd = 2.0\n"),
+        readers: Readers::ControllerSide,
         expected: &["unknown field `k_dd`", "line 2"],
     },
     BadInput {
         what: "a preset that does not exist",
         source: Source::Preset("case9"),
+        readers: Readers::All,
         expected: &["unknown preset `case9`", "tuned-case1"],
     },
     BadInput {
         what: "a wrong type",
         source: Source::Toml("[controller]\nlambda1 = \"thirty\"\n"),
+        readers: Readers::ControllerSide,
         expected: &[
             "lambda1 = \"thirty\"",
             "invalid type: string \"thirty\", expected f64",
@@ -941,6 +966,7 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "an unknown plant-lost policy",
         source: Source::Toml("[controller]\non_plant_lost = \"sometimes\"\n"),
+        readers: Readers::ControllerSide,
         expected: &[
             "on_plant_lost = \"sometimes\"",
             "unknown variant `sometimes`",
@@ -949,13 +975,39 @@ const BAD_INPUTS: &[BadInput] = &[
     BadInput {
         what: "a negative --duration",
         source: Source::Duration("-1"),
+        readers: Readers::All,
         expected: &["`run.duration_s` = -1", "must be in (0, 3600]"],
+    },
+    BadInput {
+        what: "a zero torque limit",
+        source: Source::Toml("[plant]\ntorque_limit_nm = 0.0\n"),
+        readers: Readers::PlantSide,
+        expected: &["`plant.torque_limit_nm` = 0", "must be > 0"],
+    },
+    BadInput {
+        what: "an unknown plant key",
+        source: Source::Toml("[plant]\nwatchdog = 3\n"),
+        readers: Readers::PlantSide,
+        expected: &["unknown field `watchdog`", "line 2"],
+    },
+    BadInput {
+        what: "a negative mock inertia",
+        source: Source::Toml("[plant.mock]\ninertia_kg_m2 = -1.0\n"),
+        readers: Readers::PlantSide,
+        expected: &["`plant.mock.inertia_kg_m2` = -1", "must be > 0"],
+    },
+    BadInput {
+        what: "an unknown bridge",
+        source: Source::Toml("[plant]\nbridge = \"ethercat\"\n"),
+        readers: Readers::PlantSide,
+        expected: &["bridge = \"ethercat\"", "unknown variant `ethercat`"],
     },
 ];
 
-/// Each invalid input stops `nncomp-plant` and `nncomp-controller` with
-/// status 2 and `nncomp run` with status 1, before any port opens, with a
-/// message that names the key (and the value, for a range error).
+/// Each invalid input stops the daemons that read its section
+/// (`nncomp-plant`, `nncomp-controller`) with status 2 and `nncomp run`
+/// with status 1, before any port opens, with a message that names the key
+/// (and the value, for a range error).
 #[test]
 fn invalid_configs_fail_with_the_right_message() {
     let name = instance("badcfg");
@@ -979,11 +1031,11 @@ fn invalid_configs_fail_with_the_right_message() {
         for args in [&mut plant_args, &mut controller_args, &mut run_args] {
             args.extend_from_slice(&source);
         }
-        let mut runs = vec![
-            ("nncomp-controller", CONTROLLER, &controller_args, 2),
-            ("nncomp", NNCOMP, &run_args, 1),
-        ];
-        if !matches!(bad.source, Source::Duration(_)) {
+        let mut runs = vec![("nncomp", NNCOMP, &run_args, 1)];
+        if bad.readers != Readers::PlantSide {
+            runs.push(("nncomp-controller", CONTROLLER, &controller_args, 2));
+        }
+        if bad.readers != Readers::ControllerSide && !matches!(bad.source, Source::Duration(_)) {
             runs.push(("nncomp-plant", PLANT, &plant_args, 2));
         }
         for (who, program, args, code) in runs {
@@ -1070,7 +1122,7 @@ fn fake_plant_sends(mode: &str, bad: BadState, expected: &[&str]) {
     );
     let ports = PlantPorts::open(&name).expect("open the plant ports");
     let preset = Config::preset("tuned-case1").expect("the preset");
-    let plant_model = nncomp::setup::plant(&preset);
+    let plant_model = preset.sim_plant();
     let s = plant_model.state();
     let mut state = JointState {
         magic: JointState::MAGIC,

@@ -11,7 +11,7 @@
 use nalgebra::{Matrix2, SMatrix, SVector, Vector1, Vector2};
 use proptest::prelude::*;
 
-use nncomp::compensator::{
+use nncomp::controller::compensator::{
     Activation, Compensator, CompensatorSpec, FreezeReason, WeightInit, MAX_HIDDEN, MAX_INPUTS,
 };
 use nncomp::model::five_bar::{

@@ -8,13 +8,13 @@ use std::f64::consts::TAU;
 use nalgebra::{Vector1, Vector2};
 use proptest::prelude::*;
 
-use nncomp::config::Config;
+use nncomp::experiment::Config;
 use nncomp::model::five_bar::{
     ElbowBranch, FiveBarDynamics, FiveBarKinematics, PRINTED_CORIOLIS_COEFFICIENT,
 };
 use nncomp::model::{ConstraintKinematics, RobotDynamics};
-use nncomp::plant::ConstrainedPlant;
-use nncomp::setup::{self, FiveBarPlant};
+use nncomp::plant::sim::integrator::ConstrainedPlant;
+use nncomp::plant::sim::FiveBarPlant;
 
 /// A joint velocity in the null space of `J` at `q` whose task velocity
 /// `P dq` is `speed` (m/s): the robot slides along the wall.
@@ -36,7 +36,7 @@ fn wall_configuration(k: &FiveBarKinematics, r_p: f64) -> Vector2<f64> {
 fn sliding(coriolis: f64, speed: f64) -> FiveBarPlant {
     let mut config = Config::preset("paper-case1").expect("preset loads");
     config.plant.dynamics.coriolis = coriolis;
-    let mut plant = setup::plant(&config);
+    let mut plant = config.sim_plant();
     let q0 = plant.state().q;
     let dq0 = along_wall(plant.kinematics(), &q0, speed);
     plant.set_motion(q0, dq0);
@@ -191,8 +191,8 @@ fn printed_coefficient_energy_error_is_a_function_of_the_path() {
 #[test]
 fn constraint_drift_stays_at_round_off_over_60_s() {
     let config = Config::preset("tuned-case1").expect("preset loads");
-    let mut plant = setup::plant(&config);
-    let mut law = setup::control_law(&config);
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
     let period = config.run.sample_period_s;
     let (mut drift, mut velocity_drift) = (0.0_f64, 0.0_f64);
     let mut r_p_range = (f64::INFINITY, f64::NEG_INFINITY);
@@ -221,7 +221,7 @@ fn constraint_drift_stays_at_round_off_over_60_s() {
     assert!(r_p_range.0 < 0.15 && r_p_range.1 > 0.55, "{r_p_range:?}");
     assert_eq!(law.nn_frozen(), None);
 
-    let mut plant = setup::plant(&config);
+    let mut plant = config.sim_plant();
     let mut drift = 0.0_f64;
     let mut r_p_range = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..60_000u64 {

@@ -1,7 +1,8 @@
 //! Allocations of the daemons' per-cycle paths with the real iceoryx2
-//! transport in the loop: a plant loop (follow clocking) in one thread and a
-//! controller loop in this one, over shared memory, under a counting global
-//! allocator that counts per thread while armed.
+//! transport in the loop: the plant runtime (follow clocking) with the sim
+//! bridge or the mock bridge in one thread and a controller loop in this
+//! one, over shared memory, under a counting global allocator that counts
+//! per thread while armed.
 //!
 //! Stock iceoryx2 0.10 allocates one `Rc` per sample published
 //! (`Publisher::loan_uninit`, `chunk_mut_shared_state.rs`): 3 per cycle
@@ -14,10 +15,14 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use nncomp::config::Config;
-use nncomp::controller_loop::{ControllerLoop, ControllerSettings, Mode};
-use nncomp::plant_loop::{PlantLoop, PlantLoopSettings};
-use nncomp::setup;
+use nncomp::controller::controller_loop::{ControllerLoop, ControllerSettings};
+use nncomp::controller::settings::Mode;
+use nncomp::experiment::Config;
+use nncomp::plant::bridge::Bridge;
+use nncomp::plant::mock::{MockBridge, MockConfig};
+use nncomp::plant::runtime::{PlantCounters, PlantRuntime};
+use nncomp::plant::settings::RuntimeSettings;
+use nncomp::plant::sim::SimBridge;
 use nncomp::transport::{ControllerPorts, PlantPorts};
 
 struct Counting;
@@ -60,19 +65,35 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn plant_settings(config: &Config) -> PlantLoopSettings {
-    let p = &config.plant;
-    PlantLoopSettings {
-        clocking: p.clock,
-        period_ns: 1_000_000,
-        torque_limit_nm: p.torque_limit_nm,
-        over_limit: p.over_limit,
-        safe_torque: p.safe_torque,
-        safe_damping_nm_s: p.safe_damping_nm_s,
-        // Off: this test is about allocation, and a stall of the machine
-        // must not switch the plant to its own clock.
-        watchdog_periods: 0,
-    }
+fn plant_settings(config: &Config) -> RuntimeSettings {
+    let mut settings = config.plant.runtime_settings(&config.run);
+    // Off: this test is about allocation, and a stall of the machine must
+    // not switch the plant to its own clock.
+    settings.watchdog_periods = 0;
+    settings
+}
+
+/// Which bridge the plant thread runs.
+#[derive(Debug, Clone, Copy)]
+enum Side {
+    Sim,
+    /// The mock, dropping every 7th read (the runtime's transient path).
+    MockDroppingReads,
+}
+
+/// Runs the runtime with `bridge` until `stop`; returns its counters and
+/// the allocations of this thread after the ports were opened.
+fn serve<B: Bridge>(
+    bridge: B,
+    instance: &str,
+    settings: RuntimeSettings,
+    stop: &AtomicBool,
+) -> (PlantCounters, usize) {
+    let plant_ports = PlantPorts::open(instance).expect("plant ports");
+    let mut runtime = PlantRuntime::new(bridge, plant_ports, settings).expect("runtime");
+    MINE.with(|c| c.set(0));
+    runtime.run(stop).expect("plant runtime");
+    (*runtime.counters(), MINE.with(|c| c.get()))
 }
 
 /// Allocations while armed: on the controller thread, on the plant thread,
@@ -87,25 +108,32 @@ const ARMED_CYCLES: u64 = 2000;
 
 /// Runs `mode` for 300 cycles to settle, then 2000 armed cycles; `warm_up`
 /// adds the cache warm-up 50 us before each deadline and a 20 us spin.
-fn armed_allocations(mode: Mode, warm_up: bool, instance: &str) -> Counts {
+fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> Counts {
     let config = Config::preset("tuned-case1").expect("preset");
     let stop_plant = Arc::new(AtomicBool::new(false));
     let plant_thread = {
         let stop = Arc::clone(&stop_plant);
         let settings = plant_settings(&config);
-        let plant = setup::plant(&config);
+        let plant = config.sim_plant();
+        let q0 = plant.state().q;
+        let period_s = config.run.sample_period_s;
         let instance = instance.to_owned();
         // iceoryx2 ports are not `Send`: the plant's are opened in its thread.
-        std::thread::spawn(move || {
-            let plant_ports = PlantPorts::open(&instance).expect("plant ports");
-            let mut plant_loop = PlantLoop::new(plant, plant_ports, settings);
-            MINE.with(|c| c.set(0));
-            plant_loop.run(&stop).expect("plant loop");
-            (*plant_loop.counters(), MINE.with(|c| c.get()))
+        std::thread::spawn(move || match side {
+            Side::Sim => serve(SimBridge::new(plant), &instance, settings, &stop),
+            Side::MockDroppingReads => {
+                let mock = MockConfig {
+                    drop_read_every: 7,
+                    ..MockConfig::default()
+                };
+                let bridge = MockBridge::new(mock, period_s, [q0[0], q0[1]]);
+                serve(bridge, &instance, settings, &stop)
+            }
         })
     };
     let controller_ports = ControllerPorts::open(instance).expect("controller ports");
-    let mut settings = ControllerSettings::from_config(&config, mode, 0.0, true);
+    let mut settings =
+        ControllerSettings::from_config(&config.controller, &config.run, mode, 0.0, true);
     settings.cycles = 2300;
     if warm_up {
         settings.warm_up_ns = 50_000;
@@ -114,8 +142,9 @@ fn armed_allocations(mode: Mode, warm_up: bool, instance: &str) -> Counts {
         settings.warm_up_ns = 0;
     }
     let mut controller = ControllerLoop::new(
-        &config,
-        setup::control_law(&config),
+        &config.run,
+        config.trajectory,
+        config.control_law(),
         controller_ports,
         settings,
     );
@@ -141,7 +170,16 @@ fn armed_allocations(mode: Mode, warm_up: bool, instance: &str) -> Counts {
     result.expect("finish");
     stop_plant.store(true, Ordering::SeqCst);
     let (plant, plant_allocations) = plant_thread.join().expect("plant thread");
-    assert!(plant.commands_applied >= 2300, "{plant:?}");
+    assert!(plant.commands_received >= 2300, "{plant:?}");
+    match side {
+        Side::Sim => assert!(plant.commands_applied >= 2300, "{plant:?}"),
+        // The law was tuned for the wall, which the mock lacks: its torque
+        // soon exceeds the limit, so the refusal path runs too.
+        Side::MockDroppingReads => assert!(
+            plant.bridge_transient_faults >= 2300 / 7,
+            "the transient path ran: {plant:?}"
+        ),
+    }
     assert_eq!(
         report.run.samples.len(),
         2300,
@@ -164,20 +202,22 @@ fn controller_and_plant_cycles_over_iceoryx2_allocate_nothing() {
     drop(probe);
 
     let id = std::process::id();
-    for (mode, warm_up) in [
-        (Mode::Lockstep, false),
-        (Mode::Realtime, false),
-        (Mode::Realtime, true),
+    for (side, mode, warm_up) in [
+        (Side::Sim, Mode::Lockstep, false),
+        (Side::Sim, Mode::Realtime, false),
+        (Side::Sim, Mode::Realtime, true),
+        (Side::MockDroppingReads, Mode::Lockstep, false),
     ] {
-        let counts = armed_allocations(mode, warm_up, &format!("alloc-{mode:?}-{warm_up}-{id}"));
+        let instance = format!("alloc-{side:?}-{mode:?}-{warm_up}-{id}");
+        let counts = armed_allocations(side, mode, warm_up, &instance);
         assert_eq!(
             counts.controller, 0,
-            "{mode:?} (warm-up {warm_up}): controller thread allocated {} times in {ARMED_CYCLES} cycles",
+            "{side:?} {mode:?} (warm-up {warm_up}): controller thread allocated {} times in {ARMED_CYCLES} cycles",
             counts.controller
         );
         assert_eq!(
             counts.plant, 0,
-            "{mode:?} (warm-up {warm_up}): plant thread allocated {} times ({} states published in all)",
+            "{side:?} {mode:?} (warm-up {warm_up}): plant thread allocated {} times ({} states published in all)",
             counts.plant, counts.plant_states_published
         );
     }

@@ -457,12 +457,29 @@ fn a_bad_config_stops_before_anything_starts() {
     let _ipc = shared();
     let name = instance("badcfg");
     let scratch = Scratch::new(&name);
-    for (text, key, value) in [
-        ("[controller]\nk_d = -1.5\n", "controller.k_d", "-1.5"),
+    // (text, key, value, read by the plant, read by the controller): each
+    // daemon validates the sections it reads; `nncomp run` all of them.
+    for (text, key, value, plant_reads, controller_reads) in [
+        (
+            "[controller]\nk_d = -1.5\n",
+            "controller.k_d",
+            "-1.5",
+            false,
+            true,
+        ),
+        (
+            "[plant]\nsafe_damping_nm_s = -2.0\n",
+            "plant.safe_damping_nm_s",
+            "-2",
+            true,
+            false,
+        ),
         (
             "[run]\nsample_period_s = 0.5\n",
             "run.sample_period_s",
             "0.5",
+            true,
+            true,
         ),
     ] {
         let bad = scratch.write("bad.toml", text);
@@ -499,15 +516,20 @@ fn a_bad_config_stops_before_anything_starts() {
             assert!(!run.stderr().contains(started), "{}", run.dump());
         }
 
-        let mut plant = Proc::spawn(
-            &scratch,
-            "plant",
-            PLANT,
-            &["--instance", &name, "--config", &bad, "--json"],
-        );
-        plant.wait_for_code(2);
-        names_key(&plant);
-
+        if plant_reads {
+            let mut plant = Proc::spawn(
+                &scratch,
+                "plant",
+                PLANT,
+                &["--instance", &name, "--config", &bad, "--json"],
+            );
+            plant.wait_for_code(2);
+            names_key(&plant);
+        }
+        if !controller_reads {
+            assert!(!any_node_of(&name), "a daemon of {name} opened its ports");
+            continue;
+        }
         let mut controller = Proc::spawn(
             &scratch,
             "controller",

@@ -1,8 +1,6 @@
-//! `nncomp-controller`: the controller process. See
-//! `nncomp::daemon::controller_main`.
-
-use clap::Parser;
+//! `nncomp-controller`: the controller process (a bin of the root package;
+//! see `nncomp_controller::cli`).
 
 fn main() -> std::process::ExitCode {
-    nncomp::daemon::controller_main(nncomp::daemon::ControllerArgs::parse())
+    nncomp_controller::cli::main()
 }

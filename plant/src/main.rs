@@ -1,7 +1,6 @@
-//! `nncomp-plant`: the plant process. See `nncomp::daemon::plant_main`.
-
-use clap::Parser;
+//! `nncomp-plant`: the plant process (a bin of the root package; see
+//! `nncomp_plant::cli`).
 
 fn main() -> std::process::ExitCode {
-    nncomp::daemon::plant_main(nncomp::daemon::PlantArgs::parse())
+    nncomp_plant::cli::main()
 }

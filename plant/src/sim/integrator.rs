@@ -29,7 +29,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::model::{invert, ConstraintKinematics, RobotDynamics};
+use nncomp_core::model::{invert, ConstraintKinematics, RobotDynamics};
 
 /// Why a plant step could not be taken. The state is left as it was.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]

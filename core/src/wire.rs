@@ -72,7 +72,8 @@ pub trait Checked {
 
 /// Status bits of [`JointState::flags`].
 pub mod state_flags {
-    /// The end effector is on the constraint (always set by the simulator).
+    /// The end effector touches the wall (the bridge's reading; the rigid
+    /// simulator is always on it).
     pub const IN_CONTACT: u16 = 1 << 0;
     /// No valid command arrived within the watchdog time; the safe torque is
     /// applied.
@@ -82,8 +83,12 @@ pub mod state_flags {
     pub const COMMAND_REJECTED: u16 = 1 << 2;
     /// The applied torque was clipped to the configured limit.
     pub const TORQUE_SATURATED: u16 = 1 << 3;
-    /// The plant hit a fault (singular dynamics, diverged state) and holds.
+    /// The plant hit a fault (singular dynamics, diverged state, a bridge
+    /// that failed for good) and stops; the state is the last good one.
     pub const FAULT: u16 = 1 << 4;
+    /// The bridge reported a transient fault since the previous state (a
+    /// read or a write failed): at least one sample ran with the safe torque.
+    pub const BRIDGE_ERROR: u16 = 1 << 5;
 }
 
 /// Bits of [`TorqueCommand::flags`].

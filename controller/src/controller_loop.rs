@@ -21,56 +21,25 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::config::Config;
-use crate::control_law::{ControlFault, Measurement};
-use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
-use crate::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness, Wakeups};
-use crate::rt::stats::{CycleHistograms, CycleTiming};
-use crate::setup::FiveBarLaw;
-use crate::sim::{SimRun, Tracker};
-use crate::transport::{ControllerPorts, TransportError};
-use crate::wire::{
+use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
+use nncomp_core::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness, Wakeups};
+use nncomp_core::rt::stats::{CycleHistograms, CycleTiming};
+use nncomp_core::settings::RunConfig;
+use nncomp_core::trajectory::SineTrajectory;
+use nncomp_core::transport::{ControllerPorts, TransportError};
+use nncomp_core::wire::{
     command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
 };
 
+use crate::build::FiveBarLaw;
+use crate::control_law::{ControlFault, Measurement};
+use crate::settings::{ControllerConfig, Mode, OnPlantLost, OnPlantReturn};
+use crate::tracking::{Run, Tracker};
+
 /// How long a waiting controller spins before it blocks on the state event.
 pub const SPIN_NS: u64 = 50_000;
-
-/// What the controller does when the plant is lost.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OnPlantLost {
-    /// Command the safe torque and exit with status 1.
-    #[default]
-    Exit,
-    /// Command the safe torque and wait for the plant (or a new one) to
-    /// publish again, then start the law afresh.
-    Wait,
-}
-
-/// What survives a plant's return, with [`OnPlantLost::Wait`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OnPlantReturn {
-    /// Integrators and the NN start again from their initial values.
-    #[default]
-    Reset,
-    /// Integrators restart; the NN keeps its learned weights.
-    KeepWeights,
-}
-
-/// How the controller is clocked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Mode {
-    /// Wait for each answer; no timer.
-    Lockstep,
-    /// Absolute deadlines at the sample period.
-    #[default]
-    Realtime,
-}
 
 /// The controller daemon's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -104,14 +73,19 @@ pub struct ControllerSettings {
 }
 
 impl ControllerSettings {
-    /// The settings of `config` for `mode`.
-    pub fn from_config(config: &Config, mode: Mode, window_from_s: f64, record: bool) -> Self {
-        let period_ns = (config.run.sample_period_s * 1e9).round() as u64;
-        let c = &config.controller;
+    /// The settings of `c` for a run `run` in `mode`.
+    pub fn from_config(
+        c: &ControllerConfig,
+        run: &RunConfig,
+        mode: Mode,
+        window_from_s: f64,
+        record: bool,
+    ) -> Self {
+        let period_ns = run.period_ns();
         Self {
             mode,
             period_ns,
-            cycles: crate::sim::cycle_count(config),
+            cycles: run.cycle_count(),
             window_from_s,
             budget_ns: if c.budget_us == 0 {
                 period_ns
@@ -177,7 +151,7 @@ pub enum ControllerError {
 #[derive(Debug, Clone)]
 pub struct ControllerReport {
     /// Tracking summary and samples (as `nncomp sim` gives them).
-    pub run: SimRun,
+    pub run: Run,
     /// Timing percentiles over the whole run.
     pub timing: CycleTiming,
     /// Counters.
@@ -204,8 +178,9 @@ impl SentStamps {
 
 /// The controller daemon, generic over its clock so that the deadline
 /// accounting can be driven by a fake clock in tests.
-pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
-    config: &'a Config,
+pub struct ControllerLoop<C: Clock = MonotonicClock> {
+    run: RunConfig,
+    trajectory: SineTrajectory,
     clock: C,
     law: FiveBarLaw,
     /// The law's copy that the warm-up runs; its results are thrown away.
@@ -239,23 +214,25 @@ pub struct ControllerLoop<'a, C: Clock = MonotonicClock> {
     last_miss_warning_ns: Option<u64>,
 }
 
-impl<'a> ControllerLoop<'a, MonotonicClock> {
-    /// A controller loop on `CLOCK_MONOTONIC`; allocates everything it will
-    /// ever need.
+impl ControllerLoop<MonotonicClock> {
+    /// A controller loop on `CLOCK_MONOTONIC` for run `run` along
+    /// `trajectory`; allocates everything it will ever need.
     pub fn new(
-        config: &'a Config,
+        run: &RunConfig,
+        trajectory: SineTrajectory,
         law: FiveBarLaw,
         ports: ControllerPorts,
         settings: ControllerSettings,
     ) -> Self {
-        Self::with_clock(config, law, ports, settings, MonotonicClock)
+        Self::with_clock(run, trajectory, law, ports, settings, MonotonicClock)
     }
 }
 
-impl<'a, C: Clock> ControllerLoop<'a, C> {
+impl<C: Clock> ControllerLoop<C> {
     /// A controller loop on `clock`.
     pub fn with_clock(
-        config: &'a Config,
+        run: &RunConfig,
+        trajectory: SineTrajectory,
         law: FiveBarLaw,
         ports: ControllerPorts,
         settings: ControllerSettings,
@@ -263,7 +240,8 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
     ) -> Self {
         let now = clock.now_ns();
         Self {
-            config,
+            run: run.clone(),
+            trajectory,
             clock,
             scratch_law: law.clone(),
             law,
@@ -271,7 +249,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             ports,
             tracker: Tracker::new(
                 settings.window_from_s,
-                config.run.sample_period_s,
+                run.sample_period_s,
                 settings.cycles,
                 settings.record,
             ),
@@ -344,7 +322,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             counters: self.counters,
             run: self
                 .tracker
-                .finish(self.config, preset, self.counters.cycles, &self.law),
+                .finish(preset, &self.run, self.counters.cycles, &self.law),
         };
         (report, result)
     }
@@ -438,7 +416,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
                 self.counters.states_rejected_version += 1;
                 continue;
             }
-            if state.flags & crate::wire::state_flags::FAULT != 0 {
+            if state.flags & nncomp_core::wire::state_flags::FAULT != 0 {
                 return Err(ControllerError::PlantFault {
                     sequence: state.sequence,
                 });
@@ -530,7 +508,8 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         stop: &AtomicBool,
     ) -> Result<Option<JointState>, ControllerError> {
         self.command_safe();
-        let alive = crate::transport::peer_alive(self.ports.node(), "plant", self.ports.instance());
+        let alive =
+            nncomp_core::transport::peer_alive(self.ports.node(), "plant", self.ports.instance());
         let process = if alive {
             "its process is alive"
         } else {
@@ -603,10 +582,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         self.ports.warm_up();
         if let Some(meas) = self.last_measurement {
             self.scratch_law.clone_from(&self.law);
-            let desired = self
-                .config
-                .trajectory
-                .at(meas.t_s + self.config.run.sample_period_s);
+            let desired = self.trajectory.at(meas.t_s + self.run.sample_period_s);
             let _ = std::hint::black_box(self.scratch_law.update(&meas, &desired));
             self.counters.warm_ups += 1;
         }
@@ -652,7 +628,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
         let in_hand_ns = self.clock.now_ns();
         let read_ns = monotonic_ns();
         self.last_state_sequence = Some(state.sequence);
-        if state.flags & crate::wire::state_flags::COMMAND_REJECTED != 0
+        if state.flags & nncomp_core::wire::state_flags::COMMAND_REJECTED != 0
             && state.last_command_sequence == self.command_sequence
         {
             // The plant refused the last command and applied its safe torque.
@@ -672,7 +648,7 @@ impl<'a, C: Clock> ControllerLoop<'a, C> {
             dq: Vector2::new(state.dq_rad_s[0], state.dq_rad_s[1]),
             lambda: nalgebra::Vector1::new(state.contact_force_n),
         };
-        let desired = self.config.trajectory.at(state.time_s);
+        let desired = self.trajectory.at(state.time_s);
         self.last_measurement = Some(meas);
         let out = self.law.update(&meas, &desired)?;
         let computed_ns = self.clock.now_ns();

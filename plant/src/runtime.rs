@@ -1,29 +1,47 @@
-//! The plant daemon's loop: validates every command, integrates the plant
-//! and publishes its joint state (docs/CONTRACT.md, "Timing rules").
+//! The plant-side runtime: everything that keeps the robot safe, written
+//! once for every [`Bridge`] (docs/CONTRACT.md, "Timing rules").
+//!
+//! Per sample the runtime drains the commands, judges each one
+//! ([`validate`]: layout, sequence, enable, finiteness, limit), counts it,
+//! runs the watchdog, chooses the torque (the command's or the safe torque),
+//! hands it to [`Bridge::write`], takes the new state from [`Bridge::read`]
+//! and publishes it with its flags. Nothing here knows whether the bridge is
+//! a simulation.
 //!
 //! Clockings:
 //!
-//! - **follow** (default): one sample is integrated per command received,
-//!   so the controller's clock is the only clock. While no command arrives the
+//! - **follow** (default): one sample per command received, so the
+//!   controller's clock is the only clock. While no command arrives the
 //!   plant stands still and republishes its state every
 //!   [`REPUBLISH_INTERVAL_NS`]; when the watchdog is on and no command has
-//!   arrived for `watchdog_periods` sample periods of wall time, the plant
-//!   takes over the clock and integrates with the safe torque until commands
-//!   resume.
-//! - **free-run**: the plant keeps its own clock at the sample period on
-//!   absolute deadlines and integrates the newest valid command, as hardware
+//!   arrived for `watchdog_periods` sample periods of wall time, the runtime
+//!   takes over the clock and runs samples with the safe torque until
+//!   commands resume.
+//! - **free-run**: the runtime keeps its own clock at the sample period on
+//!   absolute deadlines and writes the newest valid command, as hardware
 //!   with its own bus clock does; the watchdog applies the safe torque when
 //!   commands stop.
+//!
+//! Bridge faults ([`Fault`]): a transient one costs one sample of safe
+//! torque (counted in `bridge_transient_faults`, flagged `BRIDGE_ERROR`); a
+//! failed read is followed at once by one more sample with the safe torque,
+//! so that every command is still answered by a state that was really
+//! measured. A fatal one, a non-finite reading, or [`MAX_TRANSIENT_IN_ROW`]
+//! transient ones in a row publish the last good state with `FAULT` and stop.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
-use crate::setup::FiveBarPlant;
-use crate::transport::{PlantPorts, TransportError};
-use crate::wire::{command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION};
+use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
+use nncomp_core::rt::deadline::next_deadline_after;
+use nncomp_core::transport::{PlantPorts, TransportError};
+use nncomp_core::wire::{
+    command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
+};
+
+use crate::bridge::{Bridge, BridgeError, Fault, Measured, MAX_TRANSIENT_IN_ROW};
+use crate::settings::{Clocking, OverLimit, RuntimeSettings, SafeTorque};
 
 /// A follow-mode plant that has nothing to do republishes its state this
 /// often, so that a controller that subscribed late still gets it.
@@ -34,62 +52,15 @@ pub const REPUBLISH_INTERVAL_NS: u64 = 10_000_000;
 /// wake-up, short enough to leave the CPU to others in real time.
 pub const SPIN_NS: u64 = 50_000;
 
-/// Who owns the clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Clocking {
-    /// One sample per command received.
-    #[default]
-    Follow,
-    /// The plant's own clock at the sample period.
-    FreeRun,
-}
-
-/// What the plant applies when it has no valid command.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SafeTorque {
-    /// Zero torque.
-    Zero,
-    /// Joint damping `tau = -D q'`.
-    #[default]
-    Damping,
-}
-
-/// What happens to a command over the torque limit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OverLimit {
-    /// Refuse it and apply the safe torque.
-    #[default]
-    Reject,
-    /// Clip each joint to the limit and flag `TORQUE_SATURATED`.
-    Clip,
-}
-
-/// The plant daemon's settings (the `[plant]` section).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlantLoopSettings {
-    /// Who owns the clock.
-    pub clocking: Clocking,
-    /// Sample period in ns.
-    pub period_ns: u64,
-    /// `|tau_i|` allowed, N m.
-    pub torque_limit_nm: f64,
-    /// Reject or clip.
-    pub over_limit: OverLimit,
-    /// Safe torque kind.
-    pub safe_torque: SafeTorque,
-    /// `D` of the damping safe torque, N m s/rad.
-    pub safe_damping_nm_s: f64,
-    /// Sample periods without a command before the watchdog trips (0: off).
-    pub watchdog_periods: u32,
-}
+/// Bounds of one blocking wait on `command_ready`, ns: iceoryx2's timed
+/// wait misbehaves below a microsecond, and a wait never outlasts one
+/// republication interval.
+const EVENT_WAIT_NS: (u64, u64) = (1_000, REPUBLISH_INTERVAL_NS);
 
 /// What the plant counted; printed as its summary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct PlantCounters {
-    /// Samples integrated.
+    /// Samples run (torque written, state read).
     pub samples: u64,
     /// States published (including republications).
     pub states_published: u64,
@@ -111,15 +82,31 @@ pub struct PlantCounters {
     pub commands_disabled: u64,
     /// Times the watchdog tripped.
     pub watchdog_trips: u64,
-    /// Samples integrated with the safe torque.
+    /// Samples run with the safe torque.
     pub safe_torque_cycles: u64,
+    /// Transient faults the bridge reported (each cost a safe-torque sample).
+    pub bridge_transient_faults: u64,
+}
+
+/// The torque of one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Torque {
+    /// A command's torque, N m (validated).
+    Command([f64; 2]),
+    /// The safe torque (`plant.safe_torque`).
+    Safe,
 }
 
 /// The verdict on one command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Verdict {
-    /// Apply this torque (`true`: it was clipped).
-    Apply([f64; 2], bool),
+    /// Apply this torque.
+    Apply {
+        /// N m, within the limit.
+        torque_nm: [f64; 2],
+        /// It was clipped to the limit.
+        clipped: bool,
+    },
     /// Apply the safe torque: the command asks for it.
     Disabled,
     /// Wrong magic or layout version.
@@ -135,7 +122,7 @@ pub enum Verdict {
 /// Validates `cmd` against the last applied sequence and the limits. The
 /// layout is checked first, since nothing else in a foreign layout can be
 /// trusted; then the sequence; then the values.
-pub fn validate(cmd: &TorqueCommand, last_applied: u64, settings: &PlantLoopSettings) -> Verdict {
+pub fn validate(cmd: &TorqueCommand, last_applied: u64, settings: &RuntimeSettings) -> Verdict {
     if cmd.check().is_err() {
         return Verdict::RejectVersion;
     }
@@ -153,29 +140,45 @@ pub fn validate(cmd: &TorqueCommand, last_applied: u64, settings: &PlantLoopSett
     if tau.iter().any(|t| t.abs() > limit) {
         return match settings.over_limit {
             OverLimit::Reject => Verdict::RejectLimit,
-            OverLimit::Clip => Verdict::Apply(tau.map(|t| t.clamp(-limit, limit)), true),
+            OverLimit::Clip => Verdict::Apply {
+                torque_nm: tau.map(|t| t.clamp(-limit, limit)),
+                clipped: true,
+            },
         };
     }
-    Verdict::Apply(tau, false)
+    Verdict::Apply {
+        torque_nm: tau,
+        clipped: false,
+    }
 }
 
 /// Why the plant stopped on its own.
 #[derive(Debug, thiserror::Error)]
-pub enum PlantLoopError {
+pub enum RuntimeError {
     /// The transport failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
-    /// The plant integration failed; the last state was published with FAULT.
-    #[error("plant fault: {0}")]
-    Plant(#[from] crate::plant::PlantFault),
+    /// A lifecycle step of the bridge failed.
+    #[error(transparent)]
+    Lifecycle(#[from] BridgeError),
+    /// The bridge failed for good; the last state was published with FAULT.
+    #[error("{fault} (at t = {time_s} s)")]
+    Bridge {
+        /// What the bridge (or the runtime's check of its reading) said.
+        fault: Fault,
+        /// Time of the last good reading, s.
+        time_s: f64,
+    },
 }
 
-/// The plant daemon.
-pub struct PlantLoop {
-    plant: FiveBarPlant,
+/// The plant-side runtime around bridge `B` (see the module docs).
+pub struct PlantRuntime<B: Bridge> {
+    bridge: B,
     ports: PlantPorts,
-    settings: PlantLoopSettings,
+    settings: RuntimeSettings,
     counters: PlantCounters,
+    /// The last good reading: what is published.
+    last: Measured,
     sequence: u64,
     /// Sequence of the last command applied (or disabled): the staleness
     /// reference.
@@ -184,35 +187,63 @@ pub struct PlantLoop {
     /// values (what the state reports as `last_command_sequence`, so that a
     /// refused command is answered too).
     last_processed: u64,
-    /// Flags of the last sample (watchdog, rejection, saturation).
+    /// Flags of the last sample (watchdog, rejection, saturation, bridge).
     flags: u16,
-    /// Torque held for free-run, and whether it is the safe torque.
-    held: Option<[f64; 2]>,
+    /// Torque held for free-run.
+    held: Torque,
     /// Monotonic time of the last command received.
     last_command_ns: u64,
     watchdog_tripped: bool,
     /// The last command asked for the safe torque (a controller signing
     /// off): the watchdog has nothing to guard until the next enabled one.
     safe_requested: bool,
+    /// Transient faults in a row.
+    transient_in_row: u32,
+    /// The next sample must use the safe torque (a read failed in free-run).
+    safe_next: bool,
 }
 
-impl PlantLoop {
-    /// A plant loop on `ports`, starting from the plant's current state.
-    pub fn new(plant: FiveBarPlant, ports: PlantPorts, settings: PlantLoopSettings) -> Self {
-        Self {
-            plant,
+impl<B: Bridge> PlantRuntime<B> {
+    /// Configures and activates `bridge` and takes its first reading, the
+    /// initial state. Not real-time.
+    pub fn new(
+        mut bridge: B,
+        ports: PlantPorts,
+        settings: RuntimeSettings,
+    ) -> Result<Self, RuntimeError> {
+        bridge.configure()?;
+        bridge.activate()?;
+        let last = match bridge.read() {
+            Ok(m) if m.is_finite() => m,
+            Ok(_) => {
+                return Err(RuntimeError::Bridge {
+                    fault: Fault::Fatal("the first reading is not finite"),
+                    time_s: 0.0,
+                })
+            }
+            Err(fault) => return Err(RuntimeError::Bridge { fault, time_s: 0.0 }),
+        };
+        Ok(Self {
+            bridge,
             ports,
             settings,
             counters: PlantCounters::default(),
+            last,
             sequence: 0,
             last_applied: 0,
             last_processed: 0,
-            flags: state_flags::IN_CONTACT,
-            held: None,
+            flags: if last.in_contact {
+                state_flags::IN_CONTACT
+            } else {
+                0
+            },
+            held: Torque::Safe,
             last_command_ns: monotonic_ns(),
             watchdog_tripped: false,
             safe_requested: false,
-        }
+            transient_in_row: 0,
+            safe_next: false,
+        })
     }
 
     /// What the plant counted so far.
@@ -220,14 +251,29 @@ impl PlantLoop {
         &self.counters
     }
 
-    /// Runs until `stop` is set. Returns an error after a plant fault (the
-    /// fault state has been published) or a transport failure.
-    pub fn run(&mut self, stop: &AtomicBool) -> Result<(), PlantLoopError> {
-        self.publish()?;
-        match self.settings.clocking {
+    /// The last good reading (the state published last).
+    pub fn last_reading(&self) -> &Measured {
+        &self.last
+    }
+
+    /// The bridge.
+    pub fn bridge(&self) -> &B {
+        &self.bridge
+    }
+
+    /// Runs until `stop` is set, then writes the safe torque and deactivates
+    /// the bridge. Returns an error after a bridge fault (the fault state has
+    /// been published) or a transport failure.
+    pub fn run(&mut self, stop: &AtomicBool) -> Result<(), RuntimeError> {
+        let result = self.publish().and_then(|()| match self.settings.clocking {
             Clocking::Follow => self.run_follow(stop),
             Clocking::FreeRun => self.run_free(stop, &MonotonicClock),
-        }
+        });
+        let safe = self.safe_torque();
+        let _ = self.bridge.write(safe);
+        let deactivated = self.bridge.deactivate();
+        result?;
+        deactivated.map_err(RuntimeError::from)
     }
 
     fn watchdog_armed(&self) -> bool {
@@ -244,7 +290,7 @@ impl PlantLoop {
             && now_ns.saturating_sub(self.last_command_ns) > periods * self.settings.period_ns
     }
 
-    fn run_follow(&mut self, stop: &AtomicBool) -> Result<(), PlantLoopError> {
+    fn run_follow(&mut self, stop: &AtomicBool) -> Result<(), RuntimeError> {
         let clock = MonotonicClock;
         let period = self.settings.period_ns;
         let mut last_publish_ns = clock.now_ns();
@@ -252,7 +298,7 @@ impl PlantLoop {
         while !stop.load(Ordering::Relaxed) {
             if let Some(cmd) = self.ports.receive()? {
                 let torque = self.judge(&cmd, clock.now_ns());
-                self.integrate(torque)?;
+                self.sample(torque)?;
                 last_publish_ns = clock.now_ns();
                 continue;
             }
@@ -265,13 +311,9 @@ impl PlantLoop {
                     next_own_tick_ns = now;
                 }
                 if now >= next_own_tick_ns {
-                    self.integrate(None)?;
+                    self.sample(Torque::Safe)?;
                     last_publish_ns = now;
-                    next_own_tick_ns += period;
-                    if next_own_tick_ns <= now {
-                        // Missed whole periods are skipped, not caught up.
-                        next_own_tick_ns = now + period - (now - next_own_tick_ns) % period;
-                    }
+                    next_own_tick_ns = next_deadline_after(next_own_tick_ns + period, now, period);
                 }
                 self.wait_for_command(0, next_own_tick_ns)?;
                 continue;
@@ -298,7 +340,7 @@ impl PlantLoop {
     /// (its deadline must hold to a fraction of a period, and iceoryx2's
     /// timed waits are coarse); otherwise blocks on the controller's
     /// `command_ready` event, which wakes it as soon as a command is sent.
-    fn wait_for_command(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), PlantLoopError> {
+    fn wait_for_command(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), RuntimeError> {
         let mut failure = None;
         let mut ready = || match self.ports.has_command() {
             Ok(ready) => ready,
@@ -318,35 +360,31 @@ impl PlantLoop {
         let left = deadline_ns.saturating_sub(monotonic_ns());
         self.ports
             .wait_for_command(std::time::Duration::from_nanos(
-                left.clamp(1_000, 10_000_000),
+                left.clamp(EVENT_WAIT_NS.0, EVENT_WAIT_NS.1),
             ))?;
         Ok(())
     }
 
-    fn run_free<C: Clock>(&mut self, stop: &AtomicBool, clock: &C) -> Result<(), PlantLoopError> {
+    fn run_free<C: Clock>(&mut self, stop: &AtomicBool, clock: &C) -> Result<(), RuntimeError> {
         let period = self.settings.period_ns;
         let mut deadline = clock.now_ns() + period;
         while !stop.load(Ordering::Relaxed) {
             clock.sleep_until_ns(deadline);
             let now = clock.now_ns();
             while let Some(cmd) = self.ports.receive()? {
-                let torque = self.judge(&cmd, now);
-                self.held = torque;
+                self.held = self.judge(&cmd, now);
             }
             if self.watchdog_expired(now) && !self.watchdog_tripped {
                 self.trip_watchdog();
             }
-            let torque = if self.watchdog_tripped {
-                None
+            let torque = if self.watchdog_tripped || self.safe_next {
+                Torque::Safe
             } else {
                 self.held
             };
-            self.integrate(torque)?;
-            deadline += period;
-            if deadline <= now {
-                // Missed whole periods are skipped, not caught up in a burst.
-                deadline = now + period - (now - deadline) % period;
-            }
+            self.safe_next = false;
+            self.free_run_sample(torque)?;
+            deadline = next_deadline_after(deadline + period, now, period);
         }
         Ok(())
     }
@@ -362,15 +400,14 @@ impl PlantLoop {
         );
     }
 
-    /// Validates and counts one command; returns the torque to apply
-    /// (`None`: the safe torque).
-    fn judge(&mut self, cmd: &TorqueCommand, now_ns: u64) -> Option<[f64; 2]> {
+    /// Validates and counts one command; returns the torque to apply.
+    fn judge(&mut self, cmd: &TorqueCommand, now_ns: u64) -> Torque {
         self.counters.commands_received += 1;
         let verdict = validate(cmd, self.last_applied, &self.settings);
         self.flags &= !(state_flags::COMMAND_REJECTED | state_flags::TORQUE_SATURATED);
         let c = &mut self.counters;
         match verdict {
-            Verdict::Apply(tau, clipped) => {
+            Verdict::Apply { torque_nm, clipped } => {
                 c.commands_applied += 1;
                 if clipped {
                     c.commands_clipped += 1;
@@ -388,7 +425,7 @@ impl PlantLoop {
                         "commands resumed: watchdog cleared"
                     );
                 }
-                return Some(tau);
+                return Torque::Command(torque_nm);
             }
             Verdict::Disabled => {
                 c.commands_disabled += 1;
@@ -396,7 +433,7 @@ impl PlantLoop {
                 self.last_processed = self.last_processed.max(cmd.sequence);
                 self.last_command_ns = now_ns;
                 self.safe_requested = true;
-                return None;
+                return Torque::Safe;
             }
             Verdict::RejectVersion => c.commands_rejected_version += 1,
             Verdict::RejectStale => c.commands_rejected_stale += 1,
@@ -407,39 +444,136 @@ impl PlantLoop {
             self.last_processed = self.last_processed.max(cmd.sequence);
         }
         self.flags |= state_flags::COMMAND_REJECTED;
-        None
+        Torque::Safe
     }
 
-    fn safe_torque(&self) -> Vector2<f64> {
+    /// The safe torque for the state of the last reading (the damping uses
+    /// `q'` at the start of the sample).
+    fn safe_torque(&self) -> [f64; 2] {
         match self.settings.safe_torque {
-            SafeTorque::Zero => Vector2::zeros(),
-            SafeTorque::Damping => -self.plant.state().dq * self.settings.safe_damping_nm_s,
+            SafeTorque::Zero => [0.0; 2],
+            SafeTorque::Damping => {
+                let d = self.settings.safe_damping_nm_s;
+                let dq = self.last.dq_rad_s;
+                [-dq[0] * d, -dq[1] * d]
+            }
         }
     }
 
-    /// Integrates one sample under `torque` (`None`: the safe torque) and
-    /// publishes the new state. On a plant fault, publishes the old state
-    /// with FAULT and returns the fault.
-    fn integrate(&mut self, torque: Option<[f64; 2]>) -> Result<(), PlantLoopError> {
-        let u = match torque {
-            Some(tau) => Vector2::new(tau[0], tau[1]),
-            None => {
-                self.counters.safe_torque_cycles += 1;
-                self.safe_torque()
+    /// One sample in follow clocking: writes `torque`, reads the new state
+    /// and publishes it. A failed read is followed at once by one sample
+    /// with the safe torque, so that the published state is measured and
+    /// answers the command.
+    fn sample(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+        self.flags &= !state_flags::BRIDGE_ERROR;
+        let mut torque = torque;
+        loop {
+            self.write(torque)?;
+            if self.read()? {
+                break;
             }
-        };
-        if let Err(fault) = self.plant.step(&u) {
-            self.flags |= state_flags::FAULT;
-            self.publish()?;
-            return Err(fault.into());
+            torque = Torque::Safe;
         }
-        self.counters.samples += 1;
         self.sequence += 1;
         self.publish()
     }
 
-    fn publish(&mut self) -> Result<(), PlantLoopError> {
-        let s = self.plant.state();
+    /// One period in free-run clocking: as [`Self::sample`], except that a
+    /// failed read publishes nothing this period and makes the next period
+    /// use the safe torque.
+    fn free_run_sample(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+        self.flags &= !state_flags::BRIDGE_ERROR;
+        self.write(torque)?;
+        if self.read()? {
+            self.sequence += 1;
+            self.publish()
+        } else {
+            self.safe_next = true;
+            Ok(())
+        }
+    }
+
+    /// Writes `torque` (or the safe torque) to the bridge. A transient
+    /// fault writes the safe torque instead.
+    fn write(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+        let tau = match torque {
+            Torque::Command(tau) => tau,
+            Torque::Safe => {
+                self.counters.safe_torque_cycles += 1;
+                self.safe_torque()
+            }
+        };
+        match self.bridge.write(tau) {
+            Ok(()) => Ok(()),
+            Err(Fault::Transient(_)) => {
+                self.transient()?;
+                if matches!(torque, Torque::Command(_)) {
+                    self.counters.safe_torque_cycles += 1;
+                }
+                match self.bridge.write(self.safe_torque()) {
+                    Ok(()) => Ok(()),
+                    Err(Fault::Transient(_)) => self.transient(),
+                    Err(fault) => Err(self.fatal(fault)),
+                }
+            }
+            Err(fault) => Err(self.fatal(fault)),
+        }
+    }
+
+    /// Reads the bridge: `true` with a new good reading, `false` after a
+    /// transient fault (counted).
+    fn read(&mut self) -> Result<bool, RuntimeError> {
+        match self.bridge.read() {
+            Ok(m) if m.is_finite() => {
+                self.last = m;
+                self.counters.samples += 1;
+                self.transient_in_row = 0;
+                self.flags = (self.flags & !state_flags::IN_CONTACT)
+                    | if m.in_contact {
+                        state_flags::IN_CONTACT
+                    } else {
+                        0
+                    };
+                Ok(true)
+            }
+            Ok(_) => Err(self.fatal(Fault::Fatal("the bridge read a non-finite state"))),
+            Err(Fault::Transient(_)) => {
+                self.counters.samples += 1;
+                self.transient()?;
+                Ok(false)
+            }
+            Err(fault) => Err(self.fatal(fault)),
+        }
+    }
+
+    /// Counts a transient fault; too many in a row are fatal.
+    fn transient(&mut self) -> Result<(), RuntimeError> {
+        self.counters.bridge_transient_faults += 1;
+        self.flags |= state_flags::BRIDGE_ERROR;
+        self.transient_in_row += 1;
+        if self.transient_in_row >= MAX_TRANSIENT_IN_ROW {
+            return Err(self.fatal(Fault::Fatal(
+                "too many transient faults in a row (bridge::MAX_TRANSIENT_IN_ROW)",
+            )));
+        }
+        Ok(())
+    }
+
+    /// Publishes the last good state with FAULT and returns the error (the
+    /// caller stops; [`Self::run`] writes the safe torque and deactivates).
+    fn fatal(&mut self, fault: Fault) -> RuntimeError {
+        self.flags |= state_flags::FAULT;
+        if let Err(e) = self.publish() {
+            return e;
+        }
+        RuntimeError::Bridge {
+            fault,
+            time_s: self.last.time_s,
+        }
+    }
+
+    fn publish(&mut self) -> Result<(), RuntimeError> {
+        let m = &self.last;
         let state = JointState {
             magic: JointState::MAGIC,
             layout_version: LAYOUT_VERSION,
@@ -447,10 +581,10 @@ impl PlantLoop {
             sequence: self.sequence,
             last_command_sequence: self.last_processed,
             stamp_ns: monotonic_ns(),
-            time_s: s.t_s,
-            q_rad: [s.q[0], s.q[1]],
-            dq_rad_s: [s.dq[0], s.dq[1]],
-            contact_force_n: s.lambda[0],
+            time_s: m.time_s,
+            q_rad: m.q_rad,
+            dq_rad_s: m.dq_rad_s,
+            contact_force_n: m.contact_force_n,
         };
         self.ports.publish(&state)?;
         self.counters.states_published += 1;
@@ -462,8 +596,8 @@ impl PlantLoop {
 mod tests {
     use super::*;
 
-    fn settings(over_limit: OverLimit) -> PlantLoopSettings {
-        PlantLoopSettings {
+    fn settings(over_limit: OverLimit) -> RuntimeSettings {
+        RuntimeSettings {
             clocking: Clocking::Follow,
             period_ns: 1_000_000,
             torque_limit_nm: 50.0,
@@ -491,7 +625,10 @@ mod tests {
         let s = settings(OverLimit::Reject);
         assert_eq!(
             validate(&command(5, [1.0, -2.0]), 4, &s),
-            Verdict::Apply([1.0, -2.0], false)
+            Verdict::Apply {
+                torque_nm: [1.0, -2.0],
+                clipped: false
+            }
         );
         assert_eq!(
             validate(&command(4, [1.0, 2.0]), 4, &s),
@@ -522,7 +659,10 @@ mod tests {
         let s = settings(OverLimit::Clip);
         assert_eq!(
             validate(&command(1, [-80.0, 10.0]), 0, &s),
-            Verdict::Apply([-50.0, 10.0], true)
+            Verdict::Apply {
+                torque_nm: [-50.0, 10.0],
+                clipped: true
+            }
         );
     }
 }

@@ -3,6 +3,6 @@
 
 pub mod clock;
 pub mod deadline;
-pub mod setup;
+pub mod process;
 pub mod signals;
 pub mod stats;

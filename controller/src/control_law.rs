@@ -10,9 +10,9 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::compensator::{Compensator, FreezeReason, MAX_INPUTS};
-use crate::model::{determinant, ConstraintKinematics, RobotDynamics};
-use crate::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
-use crate::trajectory::Desired;
+use nncomp_core::model::{determinant, ConstraintKinematics, RobotDynamics};
+use nncomp_core::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
+use nncomp_core::trajectory::Desired;
 
 /// Most taps of the delay-line input.
 pub const MAX_TAPS: usize = 6;
@@ -236,6 +236,11 @@ where
                 *nn = Compensator::new(*nn.spec());
             }
         }
+    }
+
+    /// Whether the law runs with the NN compensator.
+    pub fn has_nn(&self) -> bool {
+        self.nn.is_some()
     }
 
     /// Norm of the NN weights (0 without NN).

@@ -49,6 +49,17 @@ impl Wakeups {
     }
 }
 
+/// The first deadline at or after `next_ns` on the grid `next_ns + k *
+/// period_ns` that has not passed at `now_ns`: whole periods already missed
+/// are skipped, not caught up in a burst.
+pub fn next_deadline_after(next_ns: u64, now_ns: u64, period_ns: u64) -> u64 {
+    if next_ns > now_ns {
+        next_ns
+    } else {
+        now_ns + period_ns - (now_ns - next_ns) % period_ns
+    }
+}
+
 /// Absolute-deadline schedule: deadlines at `start + k * period`; a cycle
 /// released late still counts against its own deadline; deadlines that have
 /// already passed when a cycle ends are skipped (and counted), never caught

@@ -1,0 +1,52 @@
+//! Turns a validated `[controller]` section into the paper's control law
+//! for the five-bar: nominal dynamics, exact kinematics, the NN.
+
+use nncomp_core::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
+use nncomp_core::settings::RunConfig;
+
+use crate::compensator::{Compensator, CompensatorSpec};
+use crate::control_law::{ControlLaw, Gains, Guards};
+use crate::settings::ControllerConfig;
+
+/// The paper's controller: nominal five-bar dynamics, exact kinematics.
+pub type FiveBarLaw = ControlLaw<FiveBarDynamics, FiveBarKinematics, 2, 1, 1>;
+
+/// The compensator of `c`, or `None` when `controller.nn.enabled` is off.
+pub fn compensator(c: &ControllerConfig, run: &RunConfig) -> Option<Compensator<2>> {
+    let nn = &c.nn;
+    nn.enabled.then(|| {
+        Compensator::new(CompensatorSpec {
+            inputs: nn.wiring().input_count(1),
+            hidden: nn.hidden,
+            activation: nn.activation,
+            gamma1: nn.gamma1,
+            gamma2: nn.gamma2,
+            sample_period_s: run.sample_period_s,
+            init: nn.init,
+            init_range: nn.init_range,
+            seed: nn.seed,
+            weight_norm_bound: nn.weight_norm_bound,
+        })
+    })
+}
+
+/// The control law of `c` on `robot`, sampled as `run` says.
+pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunConfig) -> FiveBarLaw {
+    ControlLaw::new(
+        c.nominal,
+        *robot,
+        Gains {
+            lambda1: c.lambda1,
+            lambda2: c.lambda2,
+            k_d: c.k_d,
+            k_f: c.k_f,
+        },
+        run.sample_period_s,
+        c.nn.wiring(),
+        compensator(c, run),
+    )
+    .with_guards(Guards {
+        max_position_error_m: c.max_position_error_m,
+        min_jacobian_det: c.min_jacobian_det,
+    })
+}

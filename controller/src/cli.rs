@@ -1,0 +1,252 @@
+//! The `nncomp-controller` command line (feature `cli`): arguments, the
+//! controller's view of an experiment file, logging, signals, building the
+//! loop, and the exit summary.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Parser;
+use serde::{Deserialize, Serialize};
+
+use nncomp_core::cli::{self as shared, fail, print_summary, CommonArgs};
+use nncomp_core::model::five_bar::FiveBarKinematics;
+use nncomp_core::rt::process::{self, RealtimeInForce};
+use nncomp_core::rt::signals;
+use nncomp_core::rt::stats::CycleTiming;
+use nncomp_core::settings::{validate_robot, validate_trajectory, ConfigError, RunConfig};
+use nncomp_core::trajectory::SineTrajectory;
+use nncomp_core::transport::ControllerPorts;
+use nncomp_core::wire;
+
+use crate::build;
+use crate::controller_loop::{ControllerCounters, ControllerLoop, ControllerSettings};
+use crate::report;
+use crate::settings::{ControllerConfig, Mode};
+use crate::tracking::Summary;
+
+/// `nncomp-controller` arguments.
+#[derive(Debug, Clone, Parser)]
+#[command(
+    name = "nncomp-controller",
+    version,
+    about = "The controller process: runs the NN-compensated control law every sample"
+)]
+pub struct ControllerArgs {
+    #[command(flatten)]
+    /// Shared arguments.
+    pub common: CommonArgs,
+    /// Wait for each answer instead of keeping time (tests, faster than real time).
+    #[arg(long, conflicts_with = "realtime")]
+    pub lockstep: bool,
+    /// Keep time on absolute 1 ms deadlines (the default).
+    #[arg(long)]
+    pub realtime: bool,
+    /// Run without the NN.
+    #[arg(long)]
+    pub no_nn: bool,
+    /// Simulated duration in s (overrides `run.duration_s`); `inf` runs until
+    /// stopped.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Start of the error window in s.
+    #[arg(long, default_value_t = 0.0)]
+    pub from: f64,
+    /// Write the time series to this CSV file at exit.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// The controller's view of an experiment file: its own sections typed,
+/// the plant's kept as a plain table.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerFile {
+    /// Free text.
+    pub description: String,
+    /// `[run]`.
+    pub run: RunConfig,
+    /// `[robot]`: the kinematics, known exactly.
+    pub robot: FiveBarKinematics,
+    /// `[plant]`: the other side's, not read here (the controller never
+    /// sees the true dynamics).
+    pub plant: toml::Table,
+    /// `[controller]`.
+    pub controller: ControllerConfig,
+    /// `[trajectory]`.
+    pub trajectory: SineTrajectory,
+}
+
+impl ControllerFile {
+    /// Preset `name` with `overlay` on top and the command line's overrides
+    /// (`--duration`, `--no-nn`), the controller's sections validated
+    /// together with the error window start `window_from_s`.
+    pub fn experiment(
+        name: &str,
+        overlay: Option<&Path>,
+        duration_s: Option<f64>,
+        no_nn: bool,
+        window_from_s: f64,
+    ) -> Result<Self, ConfigError> {
+        let mut file: Self = shared::load_layers(name, overlay)?;
+        if let Some(d) = duration_s {
+            file.run.duration_s = d;
+        }
+        if no_nn {
+            file.controller.nn.enabled = false;
+        }
+        file.run.validate()?;
+        shared::validate_log_level(&file.run)?;
+        validate_robot(&file.robot)?;
+        file.controller.validate(&file.run)?;
+        validate_trajectory(&file.trajectory, &file.run)?;
+        file.run.check_window(window_from_s)?;
+        Ok(file)
+    }
+}
+
+/// `nncomp-controller` with the process's arguments.
+pub fn main() -> ExitCode {
+    controller_main(ControllerArgs::parse())
+}
+
+/// The controller's exit summary: the `nncomp sim` keys plus its own.
+#[derive(Debug, Serialize)]
+pub struct ControllerSummary {
+    /// Tracking numbers, as `nncomp sim` prints them.
+    #[serde(flatten)]
+    pub tracking: Summary,
+    /// `lockstep` or `realtime`.
+    pub mode: Mode,
+    /// Instance name.
+    pub instance: String,
+    /// Process id.
+    pub controller_pid: u32,
+    /// Timing percentiles and counts.
+    pub timing: TimingSummary,
+    /// Cycles without a new state.
+    pub states_stale: u64,
+    /// Times the plant was declared lost.
+    pub plant_lost_events: u64,
+    /// Own commands the plant reported refused.
+    pub commands_refused: u64,
+    /// Joint states ignored for a wrong magic or layout version.
+    pub states_rejected_version: u64,
+    /// Real-time settings actually in force.
+    pub realtime: RealtimeInForce,
+    /// Why it stopped early, if it did.
+    pub error: Option<String>,
+}
+
+/// The `timing` object of the summaries.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TimingSummary {
+    /// Percentiles.
+    #[serde(flatten)]
+    pub percentiles: CycleTiming,
+    /// Cycles over budget.
+    pub deadline_misses: u64,
+    /// Whole periods skipped.
+    pub skipped_periods: u64,
+    /// Cycles without a new state.
+    pub stale_states: u64,
+    /// Cycles that a cache warm-up ran before (`controller.warm_up_us`).
+    pub warm_ups: u64,
+}
+
+impl TimingSummary {
+    fn new(timing: CycleTiming, c: &ControllerCounters) -> Self {
+        Self {
+            percentiles: timing,
+            deadline_misses: c.deadline_misses,
+            skipped_periods: c.skipped_periods,
+            stale_states: c.states_stale,
+            warm_ups: c.warm_ups,
+        }
+    }
+}
+
+/// `nncomp-controller`: runs the configured duration (`inf`: until a
+/// signal; a signal also stops a finite one early) and exits 0; 1 after a
+/// fault or a lost plant, 2 for bad input.
+pub fn controller_main(args: ControllerArgs) -> ExitCode {
+    const WHO: &str = "nncomp-controller";
+    let stop = match signals::install() {
+        Ok(stop) => stop,
+        Err(e) => return fail(2, WHO, &e),
+    };
+    let c = &args.common;
+    if let Err(e) = wire::service_names(&c.instance) {
+        return fail(2, WHO, &e);
+    }
+    let config = match ControllerFile::experiment(
+        &c.preset,
+        c.config.as_deref(),
+        args.duration,
+        args.no_nn,
+        args.from,
+    ) {
+        Ok(config) => config,
+        Err(e) => return fail(2, WHO, &e.to_string()),
+    };
+    if args.csv.is_some() {
+        if let Err(e) = config.run.require_finite_duration(
+            "--csv: it keeps every sample, in memory allocated before the run",
+        ) {
+            return fail(2, WHO, &e.to_string());
+        }
+    }
+    shared::init_logging(args.common.log_format, &config.run.log_level);
+    let mode = if args.lockstep {
+        Mode::Lockstep
+    } else {
+        Mode::Realtime
+    };
+    let ports = match ControllerPorts::open(&args.common.instance) {
+        Ok(p) => p,
+        Err(e) => return fail(1, WHO, &e.to_string()),
+    };
+    let settings = ControllerSettings::from_config(
+        &config.controller,
+        &config.run,
+        mode,
+        args.from,
+        args.csv.is_some(),
+    );
+    let realtime = process::apply(&config.controller.realtime);
+    tracing::info!(instance = %args.common.instance, mode = ?mode, cycles = settings.cycles, "controller running");
+    let law = build::control_law(&config.controller, &config.robot, &config.run);
+    let controller = ControllerLoop::new(&config.run, config.trajectory, law, ports, settings);
+    let (report, result) = controller.run(&stop, &args.common.preset);
+    if let Err(e) = &result {
+        tracing::error!(error = %e, "controller stopped early; the safe command was sent");
+    }
+    if let Some(path) = &args.csv {
+        if let Err(e) = report::write_csv(path, &report.run.samples) {
+            tracing::error!(path = %path.display(), error = %e, "cannot write the CSV");
+        }
+    }
+    let summary = ControllerSummary {
+        tracking: report.run.summary.clone(),
+        mode,
+        instance: args.common.instance.clone(),
+        controller_pid: std::process::id(),
+        timing: TimingSummary::new(report.timing, &report.counters),
+        states_stale: report.counters.states_stale,
+        plant_lost_events: report.counters.plant_lost_events,
+        commands_refused: report.counters.commands_refused,
+        states_rejected_version: report.counters.states_rejected_version,
+        realtime,
+        error: result.as_ref().err().map(|e| e.to_string()),
+    };
+    print_summary(&summary, args.common.json, || {
+        // The same table as `nncomp run`'s, without the plant's part.
+        serde_json::to_value(&summary)
+            .map(|v| report::run_table(&v))
+            .unwrap_or_default()
+    });
+    if result.is_ok() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}

@@ -1,0 +1,203 @@
+//! What a run leaves behind as text (feature `cli`): the summary tables and
+//! the CSV time series.
+
+use std::fmt::Write as _;
+use std::io::{self, Write};
+use std::path::Path;
+
+use nncomp_core::cli::realtime_text;
+use nncomp_core::rt::stats::CycleTiming;
+
+use crate::tracking::{Sample, Summary};
+
+/// Header of the CSV time series; one column per [`Sample`] field, SI units.
+pub const CSV_HEADER: &str = "t,r_p,r_pd,lambda,lambda_d,e_p,force_error,s,v1,v2,u1,u2";
+
+/// The human-readable summary table.
+pub fn summary_table(s: &Summary) -> String {
+    let mut out = String::new();
+    let rows: [(&str, String); 12] = [
+        ("preset", s.preset.clone()),
+        ("nn", s.nn.to_string()),
+        (
+            "duration",
+            format!("{} s ({} cycles)", s.duration_s, s.cycles),
+        ),
+        (
+            "error window",
+            format!("[{} s, {} s]", s.window_from_s, s.duration_s),
+        ),
+        (
+            "position error rms",
+            format!("{:.4e} m", s.position_error_rms_m),
+        ),
+        (
+            "position error max",
+            format!("{:.4e} m", s.position_error_max_m),
+        ),
+        ("force error rms", format!("{:.4e} N", s.force_error_rms_n)),
+        ("force error max", format!("{:.4e} N", s.force_error_max_n)),
+        ("s rms", format!("{:.4e} m/s", s.s_rms)),
+        (
+            "constraint drift max",
+            format!("{:.3e} m", s.constraint_drift_max_m),
+        ),
+        ("nn weight norm", format!("{:.4}", s.nn_weight_norm)),
+        ("nn frozen", s.nn_frozen.to_string()),
+    ];
+    for (name, value) in &rows {
+        let _ = writeln!(out, "{name:<22} {value}");
+    }
+    out
+}
+
+/// The human-readable table of a two-process run (`nncomp run`), from its
+/// merged JSON summary.
+pub fn run_table(v: &serde_json::Value) -> String {
+    let mut out = String::new();
+    if let Ok(summary) = serde_json::from_value::<Summary>(v.clone()) {
+        out.push_str(&summary_table(&summary));
+    }
+    for key in [
+        "mode",
+        "instance",
+        "plant_pid",
+        "controller_pid",
+        "wall_time_s",
+    ] {
+        if let Some(x) = v.get(key) {
+            let _ = writeln!(
+                out,
+                "{:<22} {}",
+                key.replace('_', " "),
+                x.to_string().trim_matches('"')
+            );
+        }
+    }
+    if let Some(t) = v.get("timing") {
+        if let Ok(t) = serde_json::from_value::<CycleTiming>(t.clone()) {
+            out.push_str(&timing_table(&t));
+        }
+        for key in [
+            "deadline_misses",
+            "skipped_periods",
+            "stale_states",
+            "warm_ups",
+        ] {
+            if let Some(x) = t.get(key) {
+                let _ = writeln!(out, "{:<22} {x}", key.replace('_', " "));
+            }
+        }
+    }
+    if let Some(r) = v.get("realtime") {
+        let _ = writeln!(out, "realtime controller    {}", realtime_text(r));
+    }
+    if let Some(r) = v.get("plant").and_then(|p| p.get("realtime")) {
+        let _ = writeln!(out, "realtime plant         {}", realtime_text(r));
+    }
+    if let Some(p) = v.get("plant").filter(|p| p.is_object()) {
+        let n = |k: &str| p.get(k).and_then(serde_json::Value::as_u64).unwrap_or(0);
+        let _ = writeln!(
+            out,
+            "plant                  {} samples; {} commands applied; rejected {} non-finite, {} over limit, {} stale, {} wrong layout; {} watchdog trips; {} safe-torque samples",
+            n("samples"),
+            n("commands_applied"),
+            n("commands_rejected_nonfinite"),
+            n("commands_rejected_limit"),
+            n("commands_rejected_stale"),
+            n("commands_rejected_version"),
+            n("watchdog_trips"),
+            n("safe_torque_cycles")
+        );
+    }
+    out
+}
+
+/// The timing percentiles as a small table (us).
+pub fn timing_table(t: &CycleTiming) -> String {
+    let mut out = String::from("timing [us]            p50      p99      p99.9    max\n");
+    for (name, p) in [
+        ("wake lateness", &t.wake_lateness_us),
+        ("execution", &t.execution_us),
+        ("state age", &t.state_age_us),
+        ("round trip", &t.round_trip_us),
+        ("period", &t.period_us),
+        ("  exec: receive", &t.execution_phases.receive_us),
+        ("  exec: law", &t.execution_phases.law_us),
+        ("  exec: publish", &t.execution_phases.publish_us),
+    ] {
+        let _ = writeln!(
+            out,
+            "{name:<22} {:<8.1} {:<8.1} {:<8.1} {:.1}",
+            p.p50, p.p99, p.p999, p.max
+        );
+    }
+    out
+}
+
+/// Writes the samples as CSV with [`CSV_HEADER`].
+pub fn write_csv(path: &Path, samples: &[Sample]) -> io::Result<()> {
+    let mut w = io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(w, "{CSV_HEADER}")?;
+    for s in samples {
+        write_csv_row(&mut w, s)?;
+    }
+    w.flush()
+}
+
+/// Writes one sample as a CSV row (the columns of [`CSV_HEADER`]).
+pub fn write_csv_row(w: &mut impl Write, s: &Sample) -> io::Result<()> {
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.t, s.r_p, s.r_pd, s.lambda, s.lambda_d, s.e_p, s.force_error, s.s, s.v1, s.v2, s.u1, s.u2
+    )
+}
+
+/// Reads a CSV written by [`write_csv`] (or by `nncomp record`).
+pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
+    let text = std::fs::read_to_string(path)?;
+    let bad = |line: usize, why: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}:{line}: {why}", path.display()),
+        )
+    };
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, header)) if header.trim() == CSV_HEADER => {}
+        _ => return Err(bad(1, &format!("expected the header `{CSV_HEADER}`"))),
+    }
+    let mut out = Vec::new();
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|f| f.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(i + 1, &e.to_string()))?;
+        if v.len() != 12 {
+            return Err(bad(
+                i + 1,
+                &format!("expected 12 fields, found {}", v.len()),
+            ));
+        }
+        out.push(Sample {
+            t: v[0],
+            r_p: v[1],
+            r_pd: v[2],
+            lambda: v[3],
+            lambda_d: v[4],
+            e_p: v[5],
+            force_error: v[6],
+            s: v[7],
+            v1: v[8],
+            v2: v[9],
+            u1: v[10],
+            u2: v[11],
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,319 @@
+//! `[controller]`: the controller side's own section of an experiment
+//! file (gains of eqs. 26-28, the nominal model, the NN of eqs. 32 and
+//! 38-41, the loop's supervision and real-time settings), its validation,
+//! and the enums the loop is configured with.
+
+use serde::{Deserialize, Serialize};
+
+use nncomp_core::model::five_bar::FiveBarDynamics;
+use nncomp_core::rt::process::RealtimeConfig;
+use nncomp_core::settings::{
+    check, validate_dynamics, validate_realtime, ConfigError, DynamicsKeys, RealtimeKeys, RunConfig,
+};
+
+use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
+use crate::control_law::{NnInput, NnWiring, MAX_TAPS};
+
+/// What the controller does when the plant is lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnPlantLost {
+    /// Command the safe torque and exit with status 1.
+    #[default]
+    Exit,
+    /// Command the safe torque and wait for the plant (or a new one) to
+    /// publish again, then start the law afresh.
+    Wait,
+}
+
+/// What survives a plant's return, with [`OnPlantLost::Wait`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnPlantReturn {
+    /// Integrators and the NN start again from their initial values.
+    #[default]
+    Reset,
+    /// Integrators restart; the NN keeps its learned weights.
+    KeepWeights,
+}
+
+/// How the controller is clocked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Wait for each answer; no timer.
+    Lockstep,
+    /// Absolute deadlines at the sample period.
+    #[default]
+    Realtime,
+}
+
+/// `[controller]`: gains of eqs. (26)-(28) and the nominal model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// `Lambda1` in 1/s. Default 30 (paper). Range > 0.
+    pub lambda1: f64,
+    /// `Lambda2` in m/(N s^2). Default 1 (paper). Range >= 0.
+    pub lambda2: f64,
+    /// `K_D` of the damping term. Default 1 (the paper's implicit gain). Range > 0.
+    pub k_d: f64,
+    /// `K_F` of `r2 = lambda_d - K_F e_f` in 1/s. Default 0 (plain reading).
+    /// Range [0, 1/T): above `1/T` the integral force loop is unstable.
+    pub k_f: f64,
+    /// Nominal dynamics `M^`, `C^`, `g^`. Default Case 1, eqs. (49)-(51).
+    pub nominal: FiveBarDynamics,
+    /// The NN compensator.
+    pub nn: NnConfig,
+    /// Real-time mode: stale cycles in a row after which the plant is lost.
+    /// Default 50. Range [1, 100000].
+    pub lost_after_cycles: u32,
+    /// Lockstep mode: how long to wait for the plant's answer before it is
+    /// lost, s. Default 2. Range (0, 600].
+    pub lockstep_timeout_s: f64,
+    /// Wall time between two statistics log events, s. Default 1. Range (0, 3600].
+    pub log_interval_s: f64,
+    /// Deadline budget (wake-up lateness + execution) in us; 0 means one
+    /// sample period. Default 0.
+    pub budget_us: u32,
+    /// Cache warm-up, us before each deadline; 0 = off. The controller wakes
+    /// this long before the deadline, runs the law once on the last state in
+    /// a scratch copy and touches the transport's ports, then waits for the
+    /// deadline (sleeping, or spinning its last `realtime.spin_margin_us`),
+    /// so that the cycle itself finds code and data in the caches
+    /// (docs/PERFORMANCE.md measures it: execution p99 about halved on the
+    /// project's VMs). Default 50. Range [0, 500].
+    pub warm_up_us: u32,
+    /// When the plant is lost: `exit` (status 1, default) or `wait` for it.
+    pub on_plant_lost: OnPlantLost,
+    /// When a lost plant returns: `reset` the integrators and the NN
+    /// (default) or `keep-weights` of the NN.
+    pub on_plant_return: OnPlantReturn,
+    /// The controller stops (safe torque, exit 1) when `|e_p|` exceeds this,
+    /// m. Default 0.5 (the literal presets stay below 0.33 in 12 s). Range > 0.
+    pub max_position_error_m: f64,
+    /// ... or when `|det [J; P]|` falls below this (near a singularity),
+    /// m^2. Default 0.02 (the paper's workspace stays above 0.2). Range >= 0.
+    pub min_jacobian_det: f64,
+    /// Real-time set-up of the controller process.
+    pub realtime: RealtimeConfig,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            lambda1: 30.0,
+            lambda2: 1.0,
+            k_d: 1.0,
+            k_f: 0.0,
+            nominal: FiveBarDynamics::NOMINAL_CASE1,
+            nn: NnConfig::default(),
+            lost_after_cycles: 50,
+            lockstep_timeout_s: 2.0,
+            log_interval_s: 1.0,
+            budget_us: 0,
+            warm_up_us: 50,
+            on_plant_lost: OnPlantLost::Exit,
+            on_plant_return: OnPlantReturn::Reset,
+            max_position_error_m: 0.5,
+            min_jacobian_det: 0.02,
+            realtime: RealtimeConfig::default(),
+        }
+    }
+}
+
+/// `[controller.nn]`: the compensator of eqs. (32), (38)-(41).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NnConfig {
+    /// Run with the NN. Default true (`--no-nn` turns it off).
+    pub enabled: bool,
+    /// Input features. Default `delay-line` (the paper's).
+    pub input: NnInput,
+    /// Delay-line taps. Default 3. Range [1, 6].
+    pub taps: usize,
+    /// Hidden units `n_H`. Default 6. Range [1, 32].
+    pub hidden: usize,
+    /// Outputs: must equal the number of joints, 2.
+    pub outputs: usize,
+    /// Hidden activation: `sigmoid` (default) or `tanh`.
+    pub activation: Activation,
+    /// `uniform` (default, the paper's) or `zero-output`.
+    pub init: WeightInit,
+    /// Half-width of the uniform initial weights. Default 0.5. Range >= 0.
+    pub init_range: f64,
+    /// Seed of the initial weights. Default 1.
+    pub seed: u64,
+    /// `Gamma1 = gamma1 I` in 1/s, applied as a continuous-time gain (each
+    /// sample adds `T` times the rate). Default 0.04 (paper). Range >= 0.
+    pub gamma1: f64,
+    /// `Gamma2 = gamma2 I` in 1/s. Default 0.04 (paper). Range >= 0.
+    pub gamma2: f64,
+    /// Project the output onto the motion subspace. Default false.
+    pub project_output: bool,
+    /// Weight norm past which the NN freezes (output zero). Default 1000. Range > 0.
+    pub weight_norm_bound: f64,
+}
+
+impl Default for NnConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            input: NnInput::DelayLine,
+            taps: 3,
+            hidden: 6,
+            outputs: 2,
+            activation: Activation::Sigmoid,
+            init: WeightInit::Uniform,
+            init_range: 0.5,
+            seed: 1,
+            gamma1: 0.04,
+            gamma2: 0.04,
+            project_output: false,
+            weight_norm_bound: 1000.0,
+        }
+    }
+}
+
+/// Keys of `[controller.nominal]`.
+pub const NOMINAL_KEYS: DynamicsKeys = DynamicsKeys {
+    m11: "controller.nominal.m11",
+    m22: "controller.nominal.m22",
+    m12: "controller.nominal.m12",
+    coriolis: "controller.nominal.coriolis",
+};
+
+/// Keys of `[controller.realtime]`.
+pub const REALTIME_KEYS: RealtimeKeys = RealtimeKeys {
+    fifo_priority: "controller.realtime.fifo_priority",
+    spin_margin_us: "controller.realtime.spin_margin_us",
+};
+
+impl NnConfig {
+    /// How the NN is wired into the law.
+    pub fn wiring(&self) -> NnWiring {
+        NnWiring {
+            input: self.input,
+            taps: self.taps,
+            project_output: self.project_output,
+        }
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every range of `[controller]` against `run`; the first
+    /// violation is returned with its key.
+    pub fn validate(&self, run: &RunConfig) -> Result<(), ConfigError> {
+        let c = self;
+        validate_realtime(&c.realtime, &REALTIME_KEYS)?;
+        check(
+            "controller.warm_up_us",
+            c.warm_up_us,
+            c.warm_up_us <= 500,
+            "must be in [0, 500]",
+        )?;
+        check(
+            "controller.max_position_error_m",
+            c.max_position_error_m,
+            c.max_position_error_m > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "controller.min_jacobian_det",
+            c.min_jacobian_det,
+            c.min_jacobian_det >= 0.0 && c.min_jacobian_det.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.lost_after_cycles",
+            c.lost_after_cycles,
+            (1..=100_000).contains(&c.lost_after_cycles),
+            "must be in [1, 100000]",
+        )?;
+        check(
+            "controller.lockstep_timeout_s",
+            c.lockstep_timeout_s,
+            c.lockstep_timeout_s > 0.0 && c.lockstep_timeout_s <= 600.0,
+            "must be in (0, 600]",
+        )?;
+        check(
+            "controller.log_interval_s",
+            c.log_interval_s,
+            c.log_interval_s > 0.0 && c.log_interval_s <= 3600.0,
+            "must be in (0, 3600]",
+        )?;
+        check(
+            "controller.lambda1",
+            c.lambda1,
+            c.lambda1 > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "controller.lambda2",
+            c.lambda2,
+            c.lambda2 >= 0.0,
+            "must be >= 0",
+        )?;
+        check("controller.k_d", c.k_d, c.k_d > 0.0, "must be > 0")?;
+        let k_f_max = 1.0 / run.sample_period_s;
+        check(
+            "controller.k_f",
+            c.k_f,
+            c.k_f >= 0.0 && c.k_f < k_f_max,
+            &format!("must be in [0, 1/T = {k_f_max})"),
+        )?;
+        validate_dynamics(&c.nominal, &NOMINAL_KEYS)?;
+
+        let nn = &c.nn;
+        check(
+            "controller.nn.taps",
+            nn.taps,
+            (1..=MAX_TAPS).contains(&nn.taps),
+            &format!("must be in [1, {MAX_TAPS}]"),
+        )?;
+        check(
+            "controller.nn.hidden",
+            nn.hidden,
+            (1..=MAX_HIDDEN).contains(&nn.hidden),
+            &format!("must be in [1, {MAX_HIDDEN}]"),
+        )?;
+        check(
+            "controller.nn.outputs",
+            nn.outputs,
+            nn.outputs == 2,
+            "must be 2 (one per joint)",
+        )?;
+        let inputs = nn.wiring().input_count(1);
+        check(
+            "controller.nn.taps",
+            nn.taps,
+            inputs <= MAX_INPUTS,
+            &format!("gives more than {MAX_INPUTS} inputs"),
+        )?;
+        check(
+            "controller.nn.init_range",
+            nn.init_range,
+            nn.init_range >= 0.0 && nn.init_range.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.gamma1",
+            nn.gamma1,
+            nn.gamma1 >= 0.0 && nn.gamma1.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.gamma2",
+            nn.gamma2,
+            nn.gamma2 >= 0.0 && nn.gamma2.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.nn.weight_norm_bound",
+            nn.weight_norm_bound,
+            nn.weight_norm_bound > 0.0,
+            "must be > 0",
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,27 @@
+//! # nncomp-core: what both sides of nncomp share
+//!
+//! The plant side (`nncomp-plant`, or a bridge to real hardware) and the
+//! controller side (`nncomp-controller`) meet here and nowhere else. This
+//! crate knows neither side: no integrator, no control law, no NN.
+//!
+//! ```text
+//! model        robots behind traits; the five-bar and its wall   (eqs. 1-9, 43-48)
+//! task_space   Q, dQ/dt, Mbar, Cbar, gbar, E1/E2                  (eqs. 10-21)
+//! trajectory   desired position and force over time
+//! wire         repr(C) payloads, flags, names: the contract (docs/CONTRACT.md)
+//! transport    iceoryx2 ports per role; the allocation-free service flavour
+//! rt           clock, deadlines, histograms, process set-up, signals
+//! settings     [run], the shared range checks, ConfigError
+//! cli          (feature `cli`) experiment files, logging, common arguments
+//! ```
+
+pub mod model;
+pub mod rt;
+pub mod settings;
+pub mod task_space;
+pub mod trajectory;
+pub mod transport;
+pub mod wire;
+
+#[cfg(feature = "cli")]
+pub mod cli;

@@ -1,0 +1,325 @@
+//! What both sides share of an experiment's configuration: the `[run]`
+//! section, the error type every section reports with, and the range checks
+//! of the shared sections (`[robot]`, `[trajectory]`) and of the types both
+//! sides use (dynamics coefficients, real-time settings).
+//!
+//! Each side owns its own section: `nncomp_plant::settings` has `[plant]`,
+//! `nncomp_controller::settings` has `[controller]`. Each validates itself
+//! against the [`RunConfig`]; the tool on top composes the whole file. Every
+//! struct rejects unknown keys, and every missing key takes the value of
+//! [`Default`].
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
+use crate::rt::process::RealtimeConfig;
+use crate::trajectory::SineTrajectory;
+
+/// Why a configuration could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// No preset has that name.
+    #[error("unknown preset `{name}`; the presets are: {known}")]
+    UnknownPreset {
+        /// The name asked for.
+        name: String,
+        /// The names that exist, comma-separated.
+        known: String,
+    },
+    /// A file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Io {
+        /// The path given.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The TOML does not parse or does not match the schema (unknown key,
+    /// wrong type, unknown variant); the message shows the key and its line.
+    #[error("invalid config {origin}: {message}")]
+    Parse {
+        /// The preset or file.
+        origin: String,
+        /// The parser's message, with the offending line.
+        message: String,
+    },
+    /// The error window does not fall inside the run.
+    #[error("`--from` = {from} must be in [0, duration = {duration})")]
+    Window {
+        /// Window start, s.
+        from: f64,
+        /// Run duration, s.
+        duration: f64,
+    },
+    /// A value is out of its range.
+    #[error("invalid config: `{key}` = {value} {expected}")]
+    OutOfRange {
+        /// Dotted key, e.g. `controller.k_d`.
+        key: &'static str,
+        /// The value found.
+        value: String,
+        /// What the range is, e.g. "must be > 0".
+        expected: String,
+    },
+}
+
+/// `Ok` if `ok`, else [`ConfigError::OutOfRange`] naming `key` and `value`.
+pub fn check<T: fmt::Display>(
+    key: &'static str,
+    value: T,
+    ok: bool,
+    expected: &str,
+) -> Result<(), ConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            key,
+            value: value.to_string(),
+            expected: expected.to_owned(),
+        })
+    }
+}
+
+/// `[run]`: duration, sampling and logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Simulated duration in s. Default 12 (the paper's figures). Range
+    /// (0, 3600], or `inf`: run until stopped (the daemons and `nncomp run`;
+    /// not `nncomp sim`, `--csv` or `--plot`, which keep every sample in
+    /// memory allocated before the run).
+    pub duration_s: f64,
+    /// Sample period `T` of the controller and of the plant's zero-order hold
+    /// in s. Default 0.001. Range [1e-5, 0.1].
+    pub sample_period_s: f64,
+    /// Log filter of the daemons when `RUST_LOG` is not set, in `RUST_LOG`
+    /// syntax (`info`, `warn`, `nncomp=debug,iceoryx2=warn`). Default `info`.
+    pub log_level: String,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            duration_s: 12.0,
+            sample_period_s: 0.001,
+            log_level: "info".to_owned(),
+        }
+    }
+}
+
+impl RunConfig {
+    /// The sample period in ns.
+    pub fn period_ns(&self) -> u64 {
+        (self.sample_period_s * 1e9).round() as u64
+    }
+
+    /// Number of control cycles of the run; `u64::MAX` for a run until
+    /// stopped (`duration_s = inf`).
+    pub fn cycle_count(&self) -> u64 {
+        if self.duration_s.is_finite() {
+            (self.duration_s / self.sample_period_s).round() as u64
+        } else {
+            u64::MAX
+        }
+    }
+
+    /// Refuses a run until stopped (`duration_s = inf`) where it cannot
+    /// be: `nncomp sim` (which runs to its duration), `--csv` and `--plot`
+    /// (which keep every sample, in memory allocated before the run).
+    /// `for_what` completes "must be finite for ...".
+    pub fn require_finite_duration(&self, for_what: &str) -> Result<(), ConfigError> {
+        let d = self.duration_s;
+        if d.is_finite() {
+            return Ok(());
+        }
+        Err(ConfigError::OutOfRange {
+            key: "run.duration_s",
+            value: d.to_string(),
+            expected: format!("must be finite for {for_what}"),
+        })
+    }
+
+    /// Checks that the error window starting at `window_from_s` falls inside
+    /// the run.
+    pub fn check_window(&self, window_from_s: f64) -> Result<(), ConfigError> {
+        if window_from_s >= 0.0 && window_from_s < self.duration_s {
+            Ok(())
+        } else {
+            Err(ConfigError::Window {
+                from: window_from_s,
+                duration: self.duration_s,
+            })
+        }
+    }
+
+    /// Checks the ranges of `[run]` (the log filter's syntax is checked by
+    /// the command lines that install it).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check(
+            "run.duration_s",
+            self.duration_s,
+            self.duration_s > 0.0
+                && (self.duration_s <= 3600.0 || self.duration_s == f64::INFINITY),
+            "must be in (0, 3600], or inf to run until stopped",
+        )?;
+        check(
+            "run.sample_period_s",
+            self.sample_period_s,
+            (1e-5..=0.1).contains(&self.sample_period_s),
+            "must be in [1e-5, 0.1]",
+        )
+    }
+}
+
+/// Checks `[robot]`: the kinematics both sides know exactly.
+pub fn validate_robot(robot: &FiveBarKinematics) -> Result<(), ConfigError> {
+    check(
+        "robot.link1_m",
+        robot.link1_m,
+        robot.link1_m > 0.0,
+        "must be > 0",
+    )?;
+    check(
+        "robot.link2_m",
+        robot.link2_m,
+        robot.link2_m > 0.0,
+        "must be > 0",
+    )?;
+    check(
+        "robot.wall_x_m",
+        robot.wall_x_m,
+        robot.wall_x_m.is_finite(),
+        "must be finite",
+    )
+}
+
+/// Checks `[trajectory]` against the sample period of `run`.
+pub fn validate_trajectory(t: &SineTrajectory, run: &RunConfig) -> Result<(), ConfigError> {
+    check(
+        "trajectory.offset_m",
+        t.offset_m,
+        t.offset_m.is_finite(),
+        "must be finite",
+    )?;
+    check(
+        "trajectory.amplitude_m",
+        t.amplitude_m,
+        t.amplitude_m >= 0.0 && t.amplitude_m.is_finite(),
+        "must be >= 0",
+    )?;
+    check(
+        "trajectory.frequency_hz",
+        t.frequency_hz,
+        t.frequency_hz >= 0.0 && t.frequency_hz < 0.5 / run.sample_period_s,
+        "must be in [0, Nyquist)",
+    )?;
+    check(
+        "trajectory.force_n",
+        t.force_n,
+        t.force_n.is_finite(),
+        "must be finite",
+    )
+}
+
+/// The dotted keys of one dynamics table, so that an error names the
+/// section it came from (`plant.dynamics` or `controller.nominal`).
+#[derive(Debug, Clone, Copy)]
+pub struct DynamicsKeys {
+    /// Key of `m11`.
+    pub m11: &'static str,
+    /// Key of `m22`.
+    pub m22: &'static str,
+    /// Key of `m12`.
+    pub m12: &'static str,
+    /// Key of `coriolis`.
+    pub coriolis: &'static str,
+}
+
+/// Checks that the coefficients give a positive definite `M` (eq. 43 form).
+pub fn validate_dynamics(d: &FiveBarDynamics, keys: &DynamicsKeys) -> Result<(), ConfigError> {
+    check(
+        keys.m11,
+        d.m11,
+        d.m11 > 0.0 && d.m11.is_finite(),
+        "must be > 0",
+    )?;
+    check(
+        keys.m22,
+        d.m22,
+        d.m22 > 0.0 && d.m22.is_finite(),
+        "must be > 0",
+    )?;
+    let bound = (d.m11 * d.m22).sqrt();
+    check(
+        keys.m12,
+        d.m12,
+        d.m12.abs() < bound,
+        &format!("must satisfy |m12| < sqrt(m11 m22) = {bound:.4} (M positive definite)"),
+    )?;
+    check(
+        keys.coriolis,
+        d.coriolis,
+        d.coriolis.is_finite(),
+        "must be finite",
+    )
+}
+
+/// The dotted keys of one `[*.realtime]` table.
+#[derive(Debug, Clone, Copy)]
+pub struct RealtimeKeys {
+    /// Key of `fifo_priority`.
+    pub fifo_priority: &'static str,
+    /// Key of `spin_margin_us`.
+    pub spin_margin_us: &'static str,
+}
+
+/// Checks the ranges of a real-time section.
+pub fn validate_realtime(r: &RealtimeConfig, keys: &RealtimeKeys) -> Result<(), ConfigError> {
+    check(
+        keys.fifo_priority,
+        r.fifo_priority,
+        r.fifo_priority <= 99,
+        "must be in [0, 99]",
+    )?;
+    check(
+        keys.spin_margin_us,
+        r.spin_margin_us,
+        r.spin_margin_us <= 500,
+        "must be in [0, 500]",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_infinite_duration_has_no_cycle_count() {
+        let run = RunConfig {
+            duration_s: f64::INFINITY,
+            ..RunConfig::default()
+        };
+        assert_eq!(run.cycle_count(), u64::MAX);
+        assert_eq!(RunConfig::default().cycle_count(), 12_000);
+        assert_eq!(RunConfig::default().period_ns(), 1_000_000);
+    }
+
+    #[test]
+    fn dynamics_errors_name_their_own_section() {
+        let keys = DynamicsKeys {
+            m11: "x.m11",
+            m22: "x.m22",
+            m12: "x.m12",
+            coriolis: "x.coriolis",
+        };
+        let d = FiveBarDynamics {
+            m12: 5.0,
+            ..FiveBarDynamics::PAPER
+        };
+        let err = validate_dynamics(&d, &keys).unwrap_err().to_string();
+        assert!(err.contains("x.m12") && err.contains('5'), "{err}");
+    }
+}

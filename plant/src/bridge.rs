@@ -1,0 +1,132 @@
+//! The hardware side of the plant, behind one trait.
+//!
+//! A [`Bridge`] is what changes from one robot to the next: the simulated
+//! five-bar ([`crate::sim::SimBridge`]), a mirror with fault switches
+//! ([`crate::mock::MockBridge`]), or a driver for EtherCAT drives, a vendor
+//! SDK or a CAN bus. Everything that keeps the robot safe lives in
+//! [`crate::runtime::PlantRuntime`] and is written once: command
+//! validation, the watchdog, the safe torque, the clockings, the state
+//! publication with its flags and counters. A bridge never sees a command,
+//! a limit or the watchdog; it only reads the joints and writes torques.
+//!
+//! # Lifecycle
+//!
+//! Shaped after ros2_control's hardware interface:
+//!
+//! ```text
+//! unconfigured --configure--> inactive --activate--> active --deactivate--> inactive
+//!                            (read works)           (read and write)
+//! ```
+//!
+//! The runtime calls [`Bridge::configure`] and [`Bridge::activate`] once
+//! before its loop, then [`Bridge::read`] for the initial state, then per
+//! sample `write` followed by `read`, and [`Bridge::deactivate`] once after
+//! the loop, after it has written the safe torque a last time. The lifecycle
+//! methods may allocate, block and log; `read` and `write` are on the
+//! real-time path.
+//!
+//! # Errors
+//!
+//! `read` and `write` return [`Fault`] rather than panicking:
+//!
+//! - [`Fault::Transient`]: this sample went wrong, the next may not (a
+//!   dropped bus frame, a late sensor packet). The runtime counts it, applies
+//!   the safe torque for the sample, sets `BRIDGE_ERROR` in the next state it
+//!   publishes, and carries on. [`MAX_TRANSIENT_IN_ROW`] of them in a row are
+//!   fatal.
+//! - [`Fault::Fatal`]: the hardware cannot go on. The runtime publishes the
+//!   last good state with `FAULT`, writes the safe torque (best effort),
+//!   deactivates the bridge and stops; `nncomp-plant` exits with status 1.
+
+/// Transient faults in a row after which the runtime treats the bridge as
+/// failed (libfranka raises `communication_constraints_violation` after 20
+/// lost packets in a row).
+pub const MAX_TRANSIENT_IN_ROW: u32 = 20;
+
+/// One reading of the robot at a sample instant, in the contract's units and
+/// signs (docs/CONTRACT.md, "Units, clocks and signs").
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measured {
+    /// Time of the reading on the bridge's own clock, s since the bridge
+    /// started (the simulator: simulated time).
+    pub time_s: f64,
+    /// Joint angles in rad.
+    pub q_rad: [f64; 2],
+    /// Joint velocities in rad/s.
+    pub dq_rad_s: [f64; 2],
+    /// Contact force as the force sensor reads it, N.
+    pub contact_force_n: f64,
+    /// Whether the end effector touches the wall.
+    pub in_contact: bool,
+}
+
+impl Measured {
+    /// Whether every number is finite (the runtime refuses anything else).
+    pub fn is_finite(&self) -> bool {
+        self.time_s.is_finite()
+            && self.q_rad.iter().all(|x| x.is_finite())
+            && self.dq_rad_s.iter().all(|x| x.is_finite())
+            && self.contact_force_n.is_finite()
+    }
+}
+
+/// What went wrong in [`Bridge::read`] or [`Bridge::write`]. The text is a
+/// fixed string, so that returning it allocates nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Fault {
+    /// This sample failed; the runtime applies the safe torque and goes on.
+    #[error("transient bridge fault: {0}")]
+    Transient(&'static str),
+    /// The hardware cannot go on; the runtime stops.
+    #[error("fatal bridge fault: {0}")]
+    Fatal(&'static str),
+}
+
+/// A lifecycle step failed (not on the real-time path, so it may say more).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("bridge {step} failed: {message}")]
+pub struct BridgeError {
+    /// `configure`, `activate` or `deactivate`.
+    pub step: &'static str,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// The hardware side of the plant (see the module docs).
+pub trait Bridge {
+    /// A short name for logs and the summary (`sim`, `mock`, `ethercat`).
+    fn name(&self) -> &'static str;
+
+    /// Unconfigured to inactive: open the device, check it is the expected
+    /// robot, load its parameters. Afterwards `read` works and no torque is
+    /// applied. Not real-time.
+    fn configure(&mut self) -> Result<(), BridgeError> {
+        Ok(())
+    }
+
+    /// Inactive to active: enable the drives; from now on `write` applies
+    /// torque. Not real-time.
+    fn activate(&mut self) -> Result<(), BridgeError> {
+        Ok(())
+    }
+
+    /// The state at this sample instant: the joints after the torque of the
+    /// last `write` was held over one sample period.
+    ///
+    /// Real-time: no allocation, no locks, no blocking beyond the device's
+    /// own bus cycle, no logging.
+    fn read(&mut self) -> Result<Measured, Fault>;
+
+    /// Hold `torque_nm` (N m, the contract's signs) over the next sample.
+    /// The runtime has validated it: finite and within the torque limit. The
+    /// simulator integrates one sample here.
+    ///
+    /// Real-time, as [`Bridge::read`].
+    fn write(&mut self, torque_nm: [f64; 2]) -> Result<(), Fault>;
+
+    /// Active to inactive: disable the drives (brakes on, if any). The
+    /// runtime has written the safe torque just before. Not real-time.
+    fn deactivate(&mut self) -> Result<(), BridgeError> {
+        Ok(())
+    }
+}

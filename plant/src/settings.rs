@@ -1,0 +1,207 @@
+//! `[plant]`: the plant side's own section of an experiment file, and the
+//! runtime settings derived from it.
+//!
+//! The section stays flat (one table with the runtime's keys and the
+//! simulator's), so that every file written for earlier versions still
+//! loads; `[plant.mock]` and `[plant.realtime]` are its sub-tables.
+
+use serde::{Deserialize, Serialize};
+
+use nncomp_core::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
+use nncomp_core::rt::process::RealtimeConfig;
+use nncomp_core::settings::{
+    check, validate_dynamics, validate_realtime, ConfigError, DynamicsKeys, RealtimeKeys, RunConfig,
+};
+
+use crate::mock::MockConfig;
+
+/// Who owns the clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Clocking {
+    /// One sample per command received.
+    #[default]
+    Follow,
+    /// The plant's own clock at the sample period.
+    FreeRun,
+}
+
+/// What the plant applies when it has no valid command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafeTorque {
+    /// Zero torque.
+    Zero,
+    /// Joint damping `tau = -D q'`.
+    #[default]
+    Damping,
+}
+
+/// What happens to a command over the torque limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OverLimit {
+    /// Refuse it and apply the safe torque.
+    #[default]
+    Reject,
+    /// Clip each joint to the limit and flag `TORQUE_SATURATED`.
+    Clip,
+}
+
+/// Which in-tree bridge `nncomp-plant` runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BridgeKind {
+    /// The simulated five-bar on the wall ([`crate::sim::SimBridge`]).
+    #[default]
+    Sim,
+    /// A mirror of the commanded torque with fault injection
+    /// ([`crate::mock::MockBridge`], `[plant.mock]`).
+    Mock,
+}
+
+/// `[plant]`: the runtime's safety settings and the simulated robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// Which bridge: `sim` (default) or `mock`.
+    pub bridge: BridgeKind,
+    /// RK4 steps per sample of the simulator. Default 10. Range [1, 1000].
+    pub substeps: u32,
+    /// Initial position along the wall `r_p(0)` in m, at rest. Default 0.35.
+    /// Must be reachable on the wall.
+    pub initial_position_m: f64,
+    /// True dynamics, eq. (43). Default the paper's robot with Coriolis
+    /// coefficient 0.467; 0.476 is the printed eq. (44).
+    pub dynamics: FiveBarDynamics,
+    /// Who owns the clock in the plant daemon: `follow` (default) or `free-run`.
+    pub clock: Clocking,
+    /// Largest `|tau_i|` a command may ask for, N m. Default 50. Range > 0.
+    pub torque_limit_nm: f64,
+    /// A command over the limit is `reject`ed (default) or `clip`ped.
+    pub over_limit: OverLimit,
+    /// What the plant applies without a valid command: `damping` (default) or `zero`.
+    pub safe_torque: SafeTorque,
+    /// `D` of the damping safe torque `-D q'`, N m s/rad. Default 2. Range >= 0.
+    pub safe_damping_nm_s: f64,
+    /// Sample periods without a command before the watchdog applies the
+    /// safe torque; 0 turns it off. Default 3. Range [0, 100000].
+    pub watchdog_periods: u32,
+    /// The mock bridge's model and injected faults (`bridge = "mock"`).
+    pub mock: MockConfig,
+    /// Real-time set-up of the plant process.
+    pub realtime: RealtimeConfig,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            bridge: BridgeKind::Sim,
+            substeps: 10,
+            initial_position_m: 0.35,
+            dynamics: FiveBarDynamics::PAPER,
+            clock: Clocking::Follow,
+            torque_limit_nm: 50.0,
+            over_limit: OverLimit::Reject,
+            safe_torque: SafeTorque::Damping,
+            safe_damping_nm_s: 2.0,
+            watchdog_periods: 3,
+            mock: MockConfig::default(),
+            realtime: RealtimeConfig::default(),
+        }
+    }
+}
+
+/// Keys of `[plant.dynamics]`.
+pub const DYNAMICS_KEYS: DynamicsKeys = DynamicsKeys {
+    m11: "plant.dynamics.m11",
+    m22: "plant.dynamics.m22",
+    m12: "plant.dynamics.m12",
+    coriolis: "plant.dynamics.coriolis",
+};
+
+/// Keys of `[plant.realtime]`.
+pub const REALTIME_KEYS: RealtimeKeys = RealtimeKeys {
+    fifo_priority: "plant.realtime.fifo_priority",
+    spin_margin_us: "plant.realtime.spin_margin_us",
+};
+
+impl PlantConfig {
+    /// Checks every range of `[plant]`, the start position against the
+    /// robot's kinematics included.
+    pub fn validate(&self, run: &RunConfig, robot: &FiveBarKinematics) -> Result<(), ConfigError> {
+        check(
+            "plant.substeps",
+            self.substeps,
+            (1..=1000).contains(&self.substeps),
+            "must be in [1, 1000]",
+        )?;
+        validate_dynamics(&self.dynamics, &DYNAMICS_KEYS)?;
+        let reachable = crate::sim::initial_configuration(robot, self.initial_position_m).is_some();
+        check(
+            "plant.initial_position_m",
+            self.initial_position_m,
+            reachable,
+            "is not reachable on the wall (or singular)",
+        )?;
+        check(
+            "plant.torque_limit_nm",
+            self.torque_limit_nm,
+            self.torque_limit_nm > 0.0 && self.torque_limit_nm.is_finite(),
+            "must be > 0",
+        )?;
+        check(
+            "plant.safe_damping_nm_s",
+            self.safe_damping_nm_s,
+            self.safe_damping_nm_s >= 0.0 && self.safe_damping_nm_s.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "plant.watchdog_periods",
+            self.watchdog_periods,
+            self.watchdog_periods <= 100_000,
+            "must be in [0, 100000]",
+        )?;
+        self.mock.validate(run)?;
+        validate_realtime(&self.realtime, &REALTIME_KEYS)
+    }
+
+    /// The runtime's settings for a run with sample period `run`.
+    pub fn runtime_settings(&self, run: &RunConfig) -> RuntimeSettings {
+        RuntimeSettings {
+            clocking: self.clock,
+            period_ns: run.period_ns(),
+            torque_limit_nm: self.torque_limit_nm,
+            over_limit: self.over_limit,
+            safe_torque: self.safe_torque,
+            safe_damping_nm_s: self.safe_damping_nm_s,
+            watchdog_periods: self.watchdog_periods,
+        }
+    }
+}
+
+/// What the runtime needs to know, whatever the bridge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RuntimeSettings {
+    /// Who owns the clock.
+    pub clocking: Clocking,
+    /// Sample period in ns.
+    pub period_ns: u64,
+    /// `|tau_i|` allowed, N m.
+    pub torque_limit_nm: f64,
+    /// Reject or clip.
+    pub over_limit: OverLimit,
+    /// Safe torque kind.
+    pub safe_torque: SafeTorque,
+    /// `D` of the damping safe torque, N m s/rad.
+    pub safe_damping_nm_s: f64,
+    /// Sample periods without a command before the watchdog trips (0: off).
+    pub watchdog_periods: u32,
+}
+
+impl Default for RuntimeSettings {
+    /// The contract's defaults at a 1 ms period.
+    fn default() -> Self {
+        PlantConfig::default().runtime_settings(&RunConfig::default())
+    }
+}

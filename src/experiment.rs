@@ -1,0 +1,264 @@
+//! One experiment file, composed of both sides' sections: `[run]`,
+//! `[robot]` and `[trajectory]` (nncomp-core), `[plant]` (nncomp-plant) and
+//! `[controller]` (nncomp-controller). Each section validates itself; this
+//! module checks the file as a whole (every key of every section) and
+//! builds the objects `nncomp sim` runs. The daemons read the same file
+//! through their own views (`nncomp_plant::cli::PlantFile`,
+//! `nncomp_controller::cli::ControllerFile`), so all three see the same
+//! numbers.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use nncomp_controller::build::{self, FiveBarLaw};
+use nncomp_controller::settings::ControllerConfig;
+use nncomp_core::cli as files;
+use nncomp_core::model::five_bar::FiveBarKinematics;
+use nncomp_core::settings::{validate_robot, validate_trajectory, RunConfig};
+use nncomp_core::trajectory::SineTrajectory;
+use nncomp_plant::settings::PlantConfig;
+use nncomp_plant::sim::{self, FiveBarPlant};
+
+pub use nncomp_core::cli::PRESETS;
+pub use nncomp_core::settings::ConfigError;
+
+/// The whole configuration of a run: one file feeds the simulator, the plant
+/// process and the controller process.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Free text: what this configuration is for.
+    pub description: String,
+    /// Duration and sampling.
+    pub run: RunConfig,
+    /// Kinematics shared by plant and controller (exactly known).
+    pub robot: FiveBarKinematics,
+    /// The plant side: runtime safety settings and the simulated robot.
+    pub plant: PlantConfig,
+    /// The control law and its NN.
+    pub controller: ControllerConfig,
+    /// Desired position and force.
+    pub trajectory: SineTrajectory,
+}
+
+impl Config {
+    /// The preset called `name`, validated.
+    pub fn preset(name: &str) -> Result<Self, ConfigError> {
+        Self::layered(name, None)
+    }
+
+    /// Preset `name` with the file at `overlay` (if any) on top, validated.
+    pub fn layered(name: &str, overlay: Option<&Path>) -> Result<Self, ConfigError> {
+        let config: Self = files::load_layers(name, overlay)?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The configuration of one experiment run from the command line:
+    /// preset `name` with `overlay` on top, then the command-line overrides
+    /// (`--duration`, `--no-nn`), validated together with the error window
+    /// start `window_from_s`. `nncomp sim` and `nncomp run` load through
+    /// here; `nncomp-controller` through its own view with the same rules.
+    pub fn experiment(
+        name: &str,
+        overlay: Option<&Path>,
+        duration_s: Option<f64>,
+        no_nn: bool,
+        window_from_s: f64,
+    ) -> Result<Self, ConfigError> {
+        let mut config: Self = files::load_layers(name, overlay)?;
+        if let Some(d) = duration_s {
+            config.run.duration_s = d;
+        }
+        if no_nn {
+            config.controller.nn.enabled = false;
+        }
+        config.validate()?;
+        config.run.check_window(window_from_s)?;
+        Ok(config)
+    }
+
+    /// Parses one complete TOML text (missing keys take their defaults) and
+    /// validates it.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let config: Self = files::from_toml_text(text)?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every section; the first violation is returned with its key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.run.validate()?;
+        files::validate_log_level(&self.run)?;
+        validate_robot(&self.robot)?;
+        self.plant.validate(&self.run, &self.robot)?;
+        self.controller.validate(&self.run)?;
+        validate_trajectory(&self.trajectory, &self.run)
+    }
+
+    /// The simulated plant of this experiment, at rest at its start.
+    pub fn sim_plant(&self) -> FiveBarPlant {
+        sim::plant(&self.plant, &self.robot, &self.run)
+    }
+
+    /// The control law of this experiment.
+    pub fn control_law(&self) -> FiveBarLaw {
+        build::control_law(&self.controller, &self.robot, &self.run)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_loads_and_validates() {
+        for (name, _) in PRESETS {
+            Config::preset(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+
+    #[test]
+    fn unknown_preset_names_the_choices() {
+        let err = Config::preset("case9").unwrap_err().to_string();
+        assert!(
+            err.contains("case9") && err.contains("tuned-case1"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let err = Config::from_toml("[controller]\nk_dd = 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("k_dd"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_value_names_key_and_value() {
+        let err = Config::from_toml("[controller]\nk_d = -3.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("controller.k_d") && err.contains("-3.5"),
+            "{err}"
+        );
+        let err = Config::from_toml("[controller.nn]\nhidden = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("controller.nn.hidden") && err.contains('0'),
+            "{err}"
+        );
+        let err = Config::from_toml("[run]\nsample_period_s = -0.001\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("run.sample_period_s") && err.contains("-0.001"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn daemon_settings_are_range_checked_too() {
+        for (text, key) in [
+            ("[plant]\ntorque_limit_nm = 0.0\n", "plant.torque_limit_nm"),
+            ("[plant]\nclock = \"sometimes\"\n", "sometimes"),
+            (
+                "[controller]\nlost_after_cycles = 0\n",
+                "controller.lost_after_cycles",
+            ),
+            (
+                "[controller.realtime]\nfifo_priority = 120\n",
+                "controller.realtime.fifo_priority",
+            ),
+            (
+                "[plant.realtime]\nspin_margin_us = 900\n",
+                "plant.realtime.spin_margin_us",
+            ),
+            ("[controller]\nwarm_up_us = 800\n", "controller.warm_up_us"),
+        ] {
+            let err = Config::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains(key), "{text}: {err}");
+        }
+    }
+
+    #[test]
+    fn wrong_type_shows_the_offending_line() {
+        let err = Config::from_toml("[controller]\nlambda1 = \"thirty\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("lambda1") && err.contains("thirty"), "{err}");
+    }
+
+    #[test]
+    fn a_partial_nominal_table_keeps_the_other_nominal_defaults() {
+        let c = Config::from_toml("[controller.nominal]\nm11 = 2.0\n").expect("valid");
+        assert_eq!(c.controller.nominal.m11, 2.0);
+        assert_eq!(c.controller.nominal.m22, 0.5);
+        assert_eq!(c.plant.dynamics.m22, 1.439);
+    }
+
+    #[test]
+    fn a_user_file_is_layered_over_the_preset() {
+        let dir = std::env::temp_dir().join(format!("nncomp-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("overlay.toml");
+        std::fs::write(&path, "[plant.dynamics]\ncoriolis = 0.476\n").unwrap();
+        let c = Config::layered("tuned-case2", Some(&path)).expect("valid");
+        assert_eq!(c.plant.dynamics.coriolis, 0.476);
+        assert_eq!(c.plant.dynamics.m11, 1.747);
+        assert_eq!(c.controller.nominal.m12, 0.0, "Case 2 nominal kept");
+        assert_eq!(c.controller.k_f, 100.0, "tuned gain kept");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_infinite_duration_runs_until_stopped_but_records_nothing() {
+        let c = Config::from_toml("[run]\nduration_s = inf\n").expect("inf is valid");
+        assert_eq!(c.run.cycle_count(), u64::MAX);
+        let err = c
+            .run
+            .require_finite_duration("--csv")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("run.duration_s") && err.contains("inf"),
+            "{err}"
+        );
+        assert!(err.contains("--csv"), "{err}");
+        for text in ["[run]\nduration_s = nan\n", "[run]\nduration_s = 3601.0\n"] {
+            let err = Config::from_toml(text).unwrap_err().to_string();
+            assert!(err.contains("run.duration_s"), "{text}: {err}");
+        }
+        Config::default()
+            .run
+            .require_finite_duration("--csv")
+            .expect("12 s is finite");
+    }
+
+    #[test]
+    fn the_deploy_example_is_a_valid_overlay() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/example.toml");
+        let c = Config::layered("tuned-case1", Some(&path)).expect("deploy/example.toml");
+        assert_eq!(c.controller.warm_up_us, 50);
+        assert_eq!(
+            c.run.duration_s,
+            f64::INFINITY,
+            "a service runs until stopped"
+        );
+        assert_eq!(c.controller.realtime.fifo_priority, 80);
+        assert_eq!(c.plant.realtime.cpu_affinity, vec![0]);
+    }
+
+    #[test]
+    fn defaults_are_the_paper_values() {
+        let c = Config::default();
+        assert_eq!(c.plant.dynamics.coriolis, 0.467);
+        assert_eq!((c.controller.lambda1, c.controller.lambda2), (30.0, 1.0));
+        assert_eq!((c.controller.nn.gamma1, c.controller.nn.hidden), (0.04, 6));
+        c.validate().expect("defaults are valid");
+    }
+}
