@@ -1,0 +1,252 @@
+/*
+ * nncomp_wire.h - the nncomp wire contract for C and C++ bridge authors.
+ *
+ * The plant (or a hardware bridge standing in for it) and the controller
+ * exchange the three structs below over iceoryx2 shared memory, on the
+ * services nncomp/<instance>/<service>. docs/CONTRACT.md in the nncomp
+ * repository is the full description (meaning of every field and flag,
+ * timing, sequence numbers, QoS rules, a checklist for bridges); this header
+ * only pins the numbers and the layout.
+ *
+ * How to use it:
+ *
+ *   - #include "nncomp_wire.h" (C11 or C++17; it needs only <stddef.h> and
+ *     <stdint.h>). Its static assertions stop the build if this compiler
+ *     lays the structs out differently from the Rust side.
+ *   - Register each payload with iceoryx2 under its type name
+ *     (NNCOMP_*_TYPE_NAME), no user header, and open every publish-subscribe
+ *     service with open_or_create and exactly the NNCOMP_* QoS values below.
+ *   - Fill magic with the payload's NNCOMP_*_MAGIC and layout_version with
+ *     NNCOMP_LAYOUT_VERSION in every payload you send.
+ *   - On EVERY payload you receive, compare magic (as a uint32_t) with the
+ *     payload's NNCOMP_*_MAGIC and layout_version with NNCOMP_LAYOUT_VERSION
+ *     before reading any other field; drop the sample if either differs.
+ *     iceoryx2 itself matches only the type name, size and alignment:
+ *
+ *         if (s->magic != NNCOMP_JOINT_STATE_MAGIC ||
+ *             s->layout_version != NNCOMP_LAYOUT_VERSION) {
+ *             drop it, count it, wait for the next one;
+ *         }
+ *
+ * Maintenance: this file is a copy of src/wire.rs (payloads, flags, magic
+ * numbers, names) and of the QoS constants of src/transport/mod.rs. It must
+ * change together with them, and with NNCOMP_LAYOUT_VERSION whenever a field
+ * changes meaning, order, unit or size. tests/c_header.rs compiles it and
+ * compares every number with the Rust side.
+ */
+
+#ifndef NNCOMP_WIRE_H
+#define NNCOMP_WIRE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* ---- Layout version and magic numbers --------------------------------- */
+
+/* Layout version of every payload below. */
+#define NNCOMP_LAYOUT_VERSION 1u
+
+/* ASCII "NNJS", "NNTC", "NNTM" read as little-endian uint32_t. */
+#define NNCOMP_JOINT_STATE_MAGIC 0x534A4E4Eu
+#define NNCOMP_TORQUE_COMMAND_MAGIC 0x43544E4Eu
+#define NNCOMP_TELEMETRY_MAGIC 0x4D544E4Eu
+
+/* ---- Flag bits (receivers ignore bits not listed) --------------------- */
+
+/* nncomp_joint_state.flags */
+#define NNCOMP_STATE_IN_CONTACT 0x0001u       /* end effector on the constraint */
+#define NNCOMP_STATE_WATCHDOG_TRIPPED 0x0002u /* no command in time: safe torque */
+#define NNCOMP_STATE_COMMAND_REJECTED 0x0004u /* last command refused: safe torque */
+#define NNCOMP_STATE_TORQUE_SATURATED 0x0008u /* last command clipped to the limit */
+#define NNCOMP_STATE_FAULT 0x0010u            /* plant fault: it holds and stops */
+
+/* nncomp_torque_command.flags */
+#define NNCOMP_COMMAND_ENABLE 0x0001u    /* apply torque_nm; else safe torque */
+#define NNCOMP_COMMAND_NN_ACTIVE 0x0002u /* NN contributed (informative) */
+
+/* nncomp_telemetry.flags */
+#define NNCOMP_TELEMETRY_NN_ACTIVE 0x0001u       /* NN in the loop, not frozen */
+#define NNCOMP_TELEMETRY_NN_FROZEN 0x0002u       /* NN froze, outputs 0 */
+#define NNCOMP_TELEMETRY_DEADLINE_MISSED 0x0004u /* this cycle missed its deadline */
+
+/* ---- iceoryx2 names --------------------------------------------------- */
+
+/* Payload type names, as registered with iceoryx2. */
+#define NNCOMP_JOINT_STATE_TYPE_NAME "nncomp::JointState"
+#define NNCOMP_TORQUE_COMMAND_TYPE_NAME "nncomp::TorqueCommand"
+#define NNCOMP_TELEMETRY_TYPE_NAME "nncomp::Telemetry"
+
+/* Service name = NNCOMP_SERVICE_PREFIX "/" <instance> "/" <suffix>. */
+#define NNCOMP_SERVICE_PREFIX "nncomp"
+/* Publish-subscribe services. */
+#define NNCOMP_SERVICE_JOINT_STATE "joint_state"       /* plant -> controller */
+#define NNCOMP_SERVICE_TORQUE_COMMAND "torque_command" /* controller -> plant */
+#define NNCOMP_SERVICE_TELEMETRY "telemetry"           /* controller -> monitors */
+/* Event services (optional for a bridge; open with iceoryx2 defaults). */
+#define NNCOMP_SERVICE_COMMAND_READY "command_ready" /* controller notifies */
+#define NNCOMP_SERVICE_STATE_READY "state_ready"     /* plant notifies */
+
+/* An instance name is 1 to this many characters of [A-Za-z0-9_-]. */
+#define NNCOMP_MAX_INSTANCE_LEN 64
+
+/* ---- Quality of service of the publish-subscribe services ------------- */
+
+/* subscriber_max_buffer_size */
+#define NNCOMP_STATE_BUFFER 4
+#define NNCOMP_COMMAND_BUFFER 16
+#define NNCOMP_TELEMETRY_BUFFER 1000
+/* max_publishers */
+#define NNCOMP_MAX_STATE_PUBLISHERS 2
+#define NNCOMP_MAX_COMMAND_PUBLISHERS 4
+#define NNCOMP_MAX_TELEMETRY_PUBLISHERS 2
+/* max_subscribers, the same on all three services */
+#define NNCOMP_MAX_SUBSCRIBERS 16
+/* history_size */
+#define NNCOMP_STATE_HISTORY 1
+#define NNCOMP_COMMAND_HISTORY 0
+#define NNCOMP_TELEMETRY_HISTORY 0
+/* enable_safe_overflow, the same on all three services (1 = true) */
+#define NNCOMP_SAFE_OVERFLOW 1
+
+/* ---- Payloads ---------------------------------------------------------- */
+
+/* Joint state, plant to controller: service .../joint_state, 80 bytes. */
+struct nncomp_joint_state {
+    uint32_t magic;                 /* NNCOMP_JOINT_STATE_MAGIC */
+    uint16_t layout_version;        /* NNCOMP_LAYOUT_VERSION */
+    uint16_t flags;                 /* NNCOMP_STATE_* bits */
+    uint64_t sequence;              /* count, from 0, +1 per integrated sample */
+    uint64_t last_command_sequence; /* count: highest command sequence processed */
+    uint64_t stamp_ns;              /* ns, CLOCK_MONOTONIC at publication */
+    double time_s;                  /* s, time of the state since start */
+    double q_rad[2];                /* rad, joint angles */
+    double dq_rad_s[2];             /* rad/s, joint velocities */
+    double contact_force_n;         /* N, contact force from the sensor */
+};
+
+/* Torque command, controller to plant: service .../torque_command, 48 bytes. */
+struct nncomp_torque_command {
+    uint32_t magic;          /* NNCOMP_TORQUE_COMMAND_MAGIC */
+    uint16_t layout_version; /* NNCOMP_LAYOUT_VERSION */
+    uint16_t flags;          /* NNCOMP_COMMAND_* bits */
+    uint64_t sequence;       /* count, strictly increasing, never 0 */
+    uint64_t state_sequence; /* count: sequence of the state it was computed from */
+    uint64_t stamp_ns;       /* ns, CLOCK_MONOTONIC at publication */
+    double torque_nm[2];     /* N m, joint torques */
+};
+
+/* Telemetry, controller to monitors: service .../telemetry, 144 bytes. */
+struct nncomp_telemetry {
+    uint32_t magic;            /* NNCOMP_TELEMETRY_MAGIC */
+    uint16_t layout_version;   /* NNCOMP_LAYOUT_VERSION */
+    uint16_t flags;            /* NNCOMP_TELEMETRY_* bits */
+    uint64_t command_sequence; /* count: sequence of the command published */
+    uint64_t state_sequence;   /* count: sequence of the state read */
+    uint64_t stamp_ns;         /* ns, CLOCK_MONOTONIC at publication */
+    double time_s;             /* s, time_s of that state */
+    double r_p_m;              /* m, position along the wall r_p */
+    double r_pd_m;             /* m, desired position r_pd */
+    double lambda_n;           /* N, measured contact force */
+    double lambda_d_n;         /* N, desired contact force */
+    double e_p_m;              /* m, position error e_p = r_p - r_pd */
+    double force_error_n;      /* N, force error lambda - lambda_d */
+    double s_m_s;              /* m/s, filtered error s */
+    double v_nm[2];            /* N m, NN compensator output v */
+    double u_nm[2];            /* N m, torque command u */
+    double nn_weight_norm;     /* dimensionless, norm of the NN weights */
+    uint32_t wake_lateness_ns; /* ns, release minus deadline, saturated */
+    uint32_t execution_ns;     /* ns, release to command publication, saturated */
+};
+
+typedef struct nncomp_joint_state nncomp_joint_state;
+typedef struct nncomp_torque_command nncomp_torque_command;
+typedef struct nncomp_telemetry nncomp_telemetry;
+
+/* ---- Layout checks ------------------------------------------------------ */
+
+#ifdef __cplusplus
+#define NNCOMP_WIRE_ASSERT_(cond, msg) static_assert(cond, msg)
+#define NNCOMP_WIRE_ALIGNOF_(type) alignof(type)
+#else
+#define NNCOMP_WIRE_ASSERT_(cond, msg) _Static_assert(cond, msg)
+#define NNCOMP_WIRE_ALIGNOF_(type) _Alignof(type)
+#endif
+
+/* A field's offset and size, in bytes. */
+#define NNCOMP_WIRE_FIELD_(tag, field, offset, size)                          \
+    NNCOMP_WIRE_ASSERT_(offsetof(struct tag, field) == (offset),             \
+                        "nncomp_wire.h: offset of " #tag "." #field);        \
+    NNCOMP_WIRE_ASSERT_(sizeof(((struct tag *)0)->field) == (size),          \
+                        "nncomp_wire.h: size of " #tag "." #field)
+
+NNCOMP_WIRE_ASSERT_(sizeof(double) == 8, "nncomp_wire.h: double must be 8 bytes");
+
+NNCOMP_WIRE_ASSERT_(NNCOMP_JOINT_STATE_MAGIC ==
+                        ((uint32_t)'N' | (uint32_t)'N' << 8 | (uint32_t)'J' << 16 |
+                         (uint32_t)'S' << 24),
+                    "nncomp_wire.h: magic of nncomp_joint_state is not \"NNJS\"");
+NNCOMP_WIRE_ASSERT_(NNCOMP_TORQUE_COMMAND_MAGIC ==
+                        ((uint32_t)'N' | (uint32_t)'N' << 8 | (uint32_t)'T' << 16 |
+                         (uint32_t)'C' << 24),
+                    "nncomp_wire.h: magic of nncomp_torque_command is not \"NNTC\"");
+NNCOMP_WIRE_ASSERT_(NNCOMP_TELEMETRY_MAGIC ==
+                        ((uint32_t)'N' | (uint32_t)'N' << 8 | (uint32_t)'T' << 16 |
+                         (uint32_t)'M' << 24),
+                    "nncomp_wire.h: magic of nncomp_telemetry is not \"NNTM\"");
+
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_joint_state) == 80,
+                    "nncomp_wire.h: size of nncomp_joint_state");
+NNCOMP_WIRE_ASSERT_(NNCOMP_WIRE_ALIGNOF_(struct nncomp_joint_state) == 8,
+                    "nncomp_wire.h: alignment of nncomp_joint_state");
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, magic, 0, 4);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, layout_version, 4, 2);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, flags, 6, 2);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, sequence, 8, 8);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, last_command_sequence, 16, 8);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, stamp_ns, 24, 8);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, time_s, 32, 8);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, q_rad, 40, 16);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, dq_rad_s, 56, 16);
+NNCOMP_WIRE_FIELD_(nncomp_joint_state, contact_force_n, 72, 8);
+
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_torque_command) == 48,
+                    "nncomp_wire.h: size of nncomp_torque_command");
+NNCOMP_WIRE_ASSERT_(NNCOMP_WIRE_ALIGNOF_(struct nncomp_torque_command) == 8,
+                    "nncomp_wire.h: alignment of nncomp_torque_command");
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, magic, 0, 4);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, layout_version, 4, 2);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, flags, 6, 2);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, sequence, 8, 8);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, state_sequence, 16, 8);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, stamp_ns, 24, 8);
+NNCOMP_WIRE_FIELD_(nncomp_torque_command, torque_nm, 32, 16);
+
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_telemetry) == 144,
+                    "nncomp_wire.h: size of nncomp_telemetry");
+NNCOMP_WIRE_ASSERT_(NNCOMP_WIRE_ALIGNOF_(struct nncomp_telemetry) == 8,
+                    "nncomp_wire.h: alignment of nncomp_telemetry");
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, magic, 0, 4);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, layout_version, 4, 2);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, flags, 6, 2);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, command_sequence, 8, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, state_sequence, 16, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, stamp_ns, 24, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, time_s, 32, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, r_p_m, 40, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, r_pd_m, 48, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, lambda_n, 56, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, lambda_d_n, 64, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, e_p_m, 72, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, force_error_n, 80, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, s_m_s, 88, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, v_nm, 96, 16);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, u_nm, 112, 16);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, nn_weight_norm, 128, 8);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, wake_lateness_ns, 136, 4);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, execution_ns, 140, 4);
+
+#undef NNCOMP_WIRE_FIELD_
+#undef NNCOMP_WIRE_ALIGNOF_
+#undef NNCOMP_WIRE_ASSERT_
+
+#endif /* NNCOMP_WIRE_H */
