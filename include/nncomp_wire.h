@@ -28,8 +28,8 @@
  *             drop it, count it, wait for the next one;
  *         }
  *
- * Maintenance: this file is a copy of src/wire.rs (payloads, flags, magic
- * numbers, names) and of the QoS constants of src/transport/mod.rs. It must
+ * Maintenance: this file is a copy of core/src/wire.rs (payloads, flags, magic
+ * numbers, names) and of the QoS constants of core/src/transport/mod.rs. It must
  * change together with them, and with NNCOMP_LAYOUT_VERSION whenever a field
  * changes meaning, order, unit or size. tests/c_header.rs compiles it and
  * compares every number with the Rust side.
@@ -58,7 +58,8 @@
 #define NNCOMP_STATE_WATCHDOG_TRIPPED 0x0002u /* no command in time: safe torque */
 #define NNCOMP_STATE_COMMAND_REJECTED 0x0004u /* last command refused: safe torque */
 #define NNCOMP_STATE_TORQUE_SATURATED 0x0008u /* last command clipped to the limit */
-#define NNCOMP_STATE_FAULT 0x0010u            /* plant fault: it holds and stops */
+#define NNCOMP_STATE_FAULT 0x0010u            /* plant fault: last good state, it stops */
+#define NNCOMP_STATE_BRIDGE_ERROR 0x0020u     /* transient bridge fault: safe torque ran */
 
 /* nncomp_torque_command.flags */
 #define NNCOMP_COMMAND_ENABLE 0x0001u    /* apply torque_nm; else safe torque */

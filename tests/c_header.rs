@@ -1,5 +1,5 @@
 //! `include/nncomp_wire.h`, the wire contract for C and C++ bridges, says
-//! what `src/wire.rs` and `src/transport/mod.rs` say.
+//! what `core/src/wire.rs` and `core/src/transport/mod.rs` say.
 //!
 //! A C program generated here from the Rust field lists includes the header,
 //! prints every struct's size and alignment, every field's offset, size and
@@ -9,12 +9,6 @@
 //!
 //! Needs a C compiler named `cc` (the tests panic without it); the C++ check
 //! is skipped, with a message, when there is no `c++`.
-//!
-//! Not compared, because the Rust side keeps them private: the `history_size`
-//! of each service and `enable_safe_overflow` (fields of the private
-//! `transport::*_QOS` constants), and the event service names `command_ready`
-//! and `state_ready` (built by private functions of `transport`). The header
-//! has them, copied from `src/transport/mod.rs`.
 
 use std::collections::BTreeMap;
 use std::io::ErrorKind;
@@ -143,6 +137,10 @@ fn numbers() -> Vec<(&'static str, u64)> {
             state_flags::TORQUE_SATURATED.into(),
         ),
         ("NNCOMP_STATE_FAULT", state_flags::FAULT.into()),
+        (
+            "NNCOMP_STATE_BRIDGE_ERROR",
+            state_flags::BRIDGE_ERROR.into(),
+        ),
         ("NNCOMP_COMMAND_ENABLE", command_flags::ENABLE.into()),
         ("NNCOMP_COMMAND_NN_ACTIVE", command_flags::NN_ACTIVE.into()),
         (
@@ -174,6 +172,10 @@ fn numbers() -> Vec<(&'static str, u64)> {
             n(transport::MAX_TELEMETRY_PUBLISHERS),
         ),
         ("NNCOMP_MAX_SUBSCRIBERS", n(transport::MAX_SUBSCRIBERS)),
+        ("NNCOMP_STATE_HISTORY", n(transport::STATE_HISTORY)),
+        ("NNCOMP_COMMAND_HISTORY", n(transport::COMMAND_HISTORY)),
+        ("NNCOMP_TELEMETRY_HISTORY", n(transport::TELEMETRY_HISTORY)),
+        ("NNCOMP_SAFE_OVERFLOW", u64::from(transport::SAFE_OVERFLOW)),
     ]
 }
 
@@ -208,6 +210,14 @@ fn strings() -> Vec<(&'static str, String)> {
             suffix(&names.torque_command),
         ),
         ("NNCOMP_SERVICE_TELEMETRY", suffix(&names.telemetry)),
+        (
+            "NNCOMP_SERVICE_COMMAND_READY",
+            wire::COMMAND_READY_EVENT.to_owned(),
+        ),
+        (
+            "NNCOMP_SERVICE_STATE_READY",
+            wire::STATE_READY_EVENT.to_owned(),
+        ),
     ]
 }
 
@@ -400,7 +410,7 @@ fn the_c_header_says_what_the_rust_side_says() {
     }
     assert!(
         wrong.is_empty(),
-        "include/nncomp_wire.h differs from src/wire.rs / src/transport/mod.rs:\n  {}",
+        "include/nncomp_wire.h differs from core/src/wire.rs / core/src/transport/mod.rs:\n  {}",
         wrong.join("\n  ")
     );
 

@@ -19,6 +19,14 @@ pub const LAYOUT_VERSION: u16 = 1;
 /// Prefix of every service name: `nncomp/<instance>/<service>`.
 pub const SERVICE_PREFIX: &str = "nncomp";
 
+/// Last segment of the event service the controller notifies after each
+/// command: `nncomp/<instance>/command_ready`.
+pub const COMMAND_READY_EVENT: &str = "command_ready";
+
+/// Last segment of the event service the plant notifies after each state:
+/// `nncomp/<instance>/state_ready`.
+pub const STATE_READY_EVENT: &str = "state_ready";
+
 /// Longest instance name accepted (the service name must stay well below
 /// iceoryx2's limit of 255 bytes).
 pub const MAX_INSTANCE_LEN: usize = 64;

@@ -53,6 +53,16 @@ pub const MAX_STATE_PUBLISHERS: usize = 2;
 pub const MAX_TELEMETRY_PUBLISHERS: usize = 2;
 /// Subscribers allowed on each service (monitors included).
 pub const MAX_SUBSCRIBERS: usize = 16;
+/// History of the joint-state service: a late subscriber gets the last state.
+pub const STATE_HISTORY: usize = 1;
+/// History of the command service: none (an old command must never be
+/// delivered to a plant that starts later).
+pub const COMMAND_HISTORY: usize = 0;
+/// History of the telemetry service.
+pub const TELEMETRY_HISTORY: usize = 0;
+/// Every publish-subscribe service overwrites the oldest sample of a full
+/// subscriber queue rather than blocking the publisher.
+pub const SAFE_OVERFLOW: bool = true;
 
 /// Why a port could not be set up or used.
 #[derive(Debug, thiserror::Error)]
@@ -116,19 +126,19 @@ struct Qos {
 const STATE_QOS: Qos = Qos {
     max_publishers: MAX_STATE_PUBLISHERS,
     subscriber_max_buffer_size: STATE_BUFFER,
-    history_size: 1,
+    history_size: STATE_HISTORY,
 };
 
 const COMMAND_QOS: Qos = Qos {
     max_publishers: MAX_COMMAND_PUBLISHERS,
     subscriber_max_buffer_size: COMMAND_BUFFER,
-    history_size: 0,
+    history_size: COMMAND_HISTORY,
 };
 
 const TELEMETRY_QOS: Qos = Qos {
     max_publishers: MAX_TELEMETRY_PUBLISHERS,
     subscriber_max_buffer_size: TELEMETRY_BUFFER,
-    history_size: 0,
+    history_size: TELEMETRY_HISTORY,
 };
 
 /// Opens (or creates) the publish-subscribe service `name` of payload `T`.
@@ -146,7 +156,7 @@ where
         .max_subscribers(MAX_SUBSCRIBERS)
         .subscriber_max_buffer_size(qos.subscriber_max_buffer_size)
         .history_size(qos.history_size)
-        .enable_safe_overflow(true)
+        .enable_safe_overflow(SAFE_OVERFLOW)
         .open_or_create()
         .map_err(setup(name.to_owned()))
 }
@@ -196,11 +206,19 @@ fn listener(node: &Node<Svc>, name: &str) -> Result<Listener<Svc>, TransportErro
 }
 
 fn command_ready_name(instance: &str) -> String {
-    format!("{}/{instance}/command_ready", wire::SERVICE_PREFIX)
+    format!(
+        "{}/{instance}/{}",
+        wire::SERVICE_PREFIX,
+        wire::COMMAND_READY_EVENT
+    )
 }
 
 fn state_ready_name(instance: &str) -> String {
-    format!("{}/{instance}/state_ready", wire::SERVICE_PREFIX)
+    format!(
+        "{}/{instance}/{}",
+        wire::SERVICE_PREFIX,
+        wire::STATE_READY_EVENT
+    )
 }
 
 /// Drains `listener` without blocking, or waits up to `timeout` for one
