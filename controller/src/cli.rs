@@ -131,6 +131,8 @@ pub struct ControllerSummary {
     pub commands_refused: u64,
     /// Joint states ignored for a wrong magic or layout version.
     pub states_rejected_version: u64,
+    /// States used that reported a transient fault of the plant's bridge.
+    pub plant_bridge_faults: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -235,6 +237,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         plant_lost_events: report.counters.plant_lost_events,
         commands_refused: report.counters.commands_refused,
         states_rejected_version: report.counters.states_rejected_version,
+        plant_bridge_faults: report.counters.plant_bridge_faults,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

@@ -125,6 +125,9 @@ pub struct ControllerCounters {
     pub commands_refused: u64,
     /// Cycles that a warm-up ran before (`controller.warm_up_us`).
     pub warm_ups: u64,
+    /// States used that carried `BRIDGE_ERROR` (a transient fault of the
+    /// plant's bridge, answered with a safe-torque sample).
+    pub plant_bridge_faults: u64,
 }
 
 /// Why the controller stopped on its own.
@@ -633,6 +636,10 @@ impl<C: Clock> ControllerLoop<C> {
         {
             // The plant refused the last command and applied its safe torque.
             self.counters.commands_refused += 1;
+        }
+        if state.flags & nncomp_core::wire::state_flags::BRIDGE_ERROR != 0 {
+            // The plant's bridge had a transient fault before this state.
+            self.counters.plant_bridge_faults += 1;
         }
         let age = read_ns.saturating_sub(state.stamp_ns);
         let round_trip = (state.last_command_sequence > self.round_trip_seen)
