@@ -11,11 +11,14 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use nalgebra::Vector2;
 use nncomp_controller::build::{self, FiveBarLaw};
 use nncomp_controller::settings::ControllerConfig;
 use nncomp_core::cli as files;
+use nncomp_core::model::determinant;
 use nncomp_core::model::five_bar::FiveBarKinematics;
-use nncomp_core::settings::{validate_robot, validate_trajectory, RunConfig};
+use nncomp_core::settings::{check, validate_robot, validate_trajectory, RunConfig};
+use nncomp_core::task_space::TaskFrame;
 use nncomp_core::trajectory::SineTrajectory;
 use nncomp_plant::settings::PlantConfig;
 use nncomp_plant::sim::{self, FiveBarPlant};
@@ -94,7 +97,29 @@ impl Config {
         validate_robot(&self.robot)?;
         self.plant.validate(&self.run, &self.robot)?;
         self.controller.validate(&self.run)?;
-        validate_trajectory(&self.trajectory, &self.run)
+        validate_trajectory(&self.trajectory, &self.run)?;
+        self.check_start_against_guard()
+    }
+
+    /// The plant's start must not trip the controller's singularity guard
+    /// at t = 0: both sides accept the file on their own, but the pair would
+    /// fault in its first cycle (e.g. `plant.initial_position_m = 0.8466`,
+    /// where `|det [J; P]|` is 0.0146 against the default guard 0.02).
+    fn check_start_against_guard(&self) -> Result<(), ConfigError> {
+        let q0 = sim::initial_configuration(&self.robot, self.plant.initial_position_m)
+            .expect("validated: the start is reachable");
+        let frame = TaskFrame::<2, 1, 1>::new(&self.robot, &q0, &Vector2::zeros());
+        let det = frame.map_or(0.0, |f| determinant(&f.jq).abs());
+        let guard = self.controller.min_jacobian_det;
+        check(
+            "plant.initial_position_m",
+            self.plant.initial_position_m,
+            det >= guard,
+            &format!(
+                "starts at |det [J; P]| = {det:.4}, below controller.min_jacobian_det = {guard}: \
+                 the controller would stop in its first cycle"
+            ),
+        )
     }
 
     /// The simulated plant of this experiment, at rest at its start.
@@ -251,6 +276,24 @@ mod tests {
         );
         assert_eq!(c.controller.realtime.fifo_priority, 80);
         assert_eq!(c.plant.realtime.cpu_affinity, vec![0]);
+    }
+
+    /// Regression: `plant.initial_position_m = 0.8466` passed validation,
+    /// and the controller then stopped at t = 0 on its singularity guard.
+    #[test]
+    fn a_start_that_trips_the_singularity_guard_is_refused() {
+        let err = Config::from_toml("[plant]\ninitial_position_m = 0.8466\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("plant.initial_position_m")
+                && err.contains("0.8466")
+                && err.contains("min_jacobian_det"),
+            "{err}"
+        );
+        let lower = "[plant]\ninitial_position_m = 0.8466\n[controller]\nmin_jacobian_det = 0.01\n";
+        let ok = Config::from_toml(lower);
+        assert!(ok.is_ok(), "a lower guard accepts it: {ok:?}");
     }
 
     #[test]

@@ -149,7 +149,7 @@ pub enum ControlFault {
         t_s: f64,
     },
     /// The configuration is close to a singularity of `[J; P]`.
-    #[error("|det [J; P]| = {det:.4} is below the guard of {limit} at t = {t_s} s: too close to a singular configuration")]
+    #[error("|det [J; P]| = {:.4} is below the guard of {limit} at t = {t_s} s: too close to a singular configuration", det.abs())]
     NearSingular {
         /// `det [J; P]`.
         det: f64,
