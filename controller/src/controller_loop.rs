@@ -23,7 +23,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
+use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock, SPIN_NS};
 use nncomp_core::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness, Wakeups};
 use nncomp_core::rt::stats::{CycleHistograms, CycleTiming};
 use nncomp_core::settings::RunConfig;
@@ -37,9 +37,6 @@ use crate::build::FiveBarLaw;
 use crate::control_law::{ControlFault, Measurement};
 use crate::settings::{ControllerConfig, Mode, OnPlantLost, OnPlantReturn};
 use crate::tracking::{Run, Tracker};
-
-/// How long a waiting controller spins before it blocks on the state event.
-pub const SPIN_NS: u64 = 50_000;
 
 /// The controller daemon's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]

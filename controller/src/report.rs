@@ -99,7 +99,7 @@ pub fn run_table(v: &serde_json::Value) -> String {
         let n = |k: &str| p.get(k).and_then(serde_json::Value::as_u64).unwrap_or(0);
         let _ = writeln!(
             out,
-            "plant                  {} samples; {} commands applied; rejected {} non-finite, {} over limit, {} stale, {} wrong layout; {} watchdog trips; {} safe-torque samples",
+            "plant                  {} samples; {} commands applied; rejected {} non-finite, {} over limit, {} stale, {} wrong layout; {} watchdog trips; {} safe-torque samples; {} bridge faults",
             n("samples"),
             n("commands_applied"),
             n("commands_rejected_nonfinite"),
@@ -107,7 +107,8 @@ pub fn run_table(v: &serde_json::Value) -> String {
             n("commands_rejected_stale"),
             n("commands_rejected_version"),
             n("watchdog_trips"),
-            n("safe_torque_cycles")
+            n("safe_torque_cycles"),
+            n("bridge_transient_faults")
         );
     }
     out

@@ -33,7 +33,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
-use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock};
+use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock, SPIN_NS};
 use nncomp_core::rt::deadline::next_deadline_after;
 use nncomp_core::transport::{PlantPorts, TransportError};
 use nncomp_core::wire::{
@@ -46,11 +46,6 @@ use crate::settings::{Clocking, OverLimit, RuntimeSettings, SafeTorque};
 /// A follow-mode plant that has nothing to do republishes its state this
 /// often, so that a controller that subscribed late still gets it.
 pub const REPUBLISH_INTERVAL_NS: u64 = 10_000_000;
-
-/// How long a waiting plant spins (polling) before it polls in short
-/// sleeps: long enough to catch a lockstep controller's answer without a
-/// wake-up, short enough to leave the CPU to others in real time.
-pub const SPIN_NS: u64 = 50_000;
 
 /// Bounds of one blocking wait on `command_ready`, ns: iceoryx2's timed
 /// wait misbehaves below a microsecond, and a wait never outlasts one

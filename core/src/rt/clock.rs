@@ -54,6 +54,12 @@ impl Clock for MonotonicClock {
     }
 }
 
+/// How long a waiting daemon spins (polling) before it sleeps or blocks:
+/// long enough to catch a lockstep peer's answer without a wake-up, short
+/// enough to leave the CPU to others (and never a long spin under
+/// SCHED_FIFO, whose throttling freezes a spinning task).
+pub const SPIN_NS: u64 = 50_000;
+
 /// How often a waiting loop looks again after its initial spin, ns.
 pub const POLL_INTERVAL_NS: u64 = 100_000;
 
