@@ -50,6 +50,7 @@ impl Default for SineTrajectory {
 
 impl SineTrajectory {
     /// The desired values at time `t_s` (analytic derivatives).
+    #[inline]
     pub fn at(&self, t_s: f64) -> Desired<1, 1> {
         let w = TAU * self.frequency_hz;
         let (sin, cos) = (w * t_s).sin_cos();

@@ -70,23 +70,27 @@ impl Default for FiveBarDynamics {
 
 impl RobotDynamics<2> for FiveBarDynamics {
     /// Eq. (43).
+    #[inline]
     fn inertia(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         let off = -self.m12 * (q[1] - q[0]).cos();
         Matrix2::new(self.m11, off, off, self.m22)
     }
 
     /// Eq. (44), with coefficient `self.coriolis`.
+    #[inline]
     fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix2<f64> {
         let k = self.coriolis * (q[1] - q[0]).sin();
         Matrix2::new(0.0, k * dq[1], -k * dq[0], 0.0)
     }
 
     /// Eq. (45): zero.
+    #[inline]
     fn gravity(&self, _q: &Vector2<f64>) -> Vector2<f64> {
         Vector2::zeros()
     }
 
     /// `d/dt (-m12 cos(q2 - q1)) = m12 sin(q2 - q1) (q2' - q1')` off the diagonal.
+    #[inline]
     fn inertia_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix2<f64> {
         let off = self.m12 * (q[1] - q[0]).sin() * (dq[1] - dq[0]);
         Matrix2::new(0.0, off, off, 0.0)
@@ -141,6 +145,7 @@ impl FiveBarKinematics {
 
     /// `sin(q1 - q2)`, proportional to `det [J; P] = l1 l2 sin(q1 - q2)`: the
     /// configuration is singular where it vanishes.
+    #[inline]
     pub fn singularity_measure(q: &Vector2<f64>) -> f64 {
         (q[0] - q[1]).sin()
     }
@@ -154,6 +159,7 @@ impl Default for FiveBarKinematics {
 
 impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
     /// Eq. (46).
+    #[inline]
     fn forward_kinematics(&self, q: &Vector2<f64>) -> Vector2<f64> {
         Vector2::new(
             self.link1_m * q[0].cos() - self.link2_m * q[1].cos(),
@@ -162,15 +168,18 @@ impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
     }
 
     /// First row of eq. (47): `r_f = x - wall_x`.
+    #[inline]
     fn constraint(&self, q: &Vector2<f64>) -> Vector1<f64> {
         Vector1::new(self.forward_kinematics(q)[0] - self.wall_x_m)
     }
 
     /// `J(q) = [-l1 sin q1, l2 sin q2]` (Section 5).
+    #[inline]
     fn constraint_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
         Matrix1x2::new(-self.link1_m * q[0].sin(), self.link2_m * q[1].sin())
     }
 
+    #[inline]
     fn constraint_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
         Matrix1x2::new(
             -self.link1_m * q[0].cos() * dq[0],
@@ -179,15 +188,18 @@ impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
     }
 
     /// Eq. (48): `r_p = y`.
+    #[inline]
     fn task_position(&self, q: &Vector2<f64>) -> Vector1<f64> {
         Vector1::new(self.forward_kinematics(q)[1])
     }
 
     /// `P(q) = [l1 cos q1, -l2 cos q2]`, eq. (9).
+    #[inline]
     fn task_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
         Matrix1x2::new(self.link1_m * q[0].cos(), -self.link2_m * q[1].cos())
     }
 
+    #[inline]
     fn task_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
         Matrix1x2::new(
             -self.link1_m * q[0].sin() * dq[0],
