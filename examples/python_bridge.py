@@ -19,12 +19,32 @@ last state is republished every 10 ms.
 
 Each command goes through the contract's checks in the contract's order
 (layout, staleness, ENABLE, finiteness, limit). The torque itself is not
-applied anywhere, so by default there is no torque limit (--torque-limit sets
-one): with the joints frozen, the controller's integral action winds the
-torque up past nncomp-plant's 50 N m within about 120 commands. A real bridge
-writes the torque to its drives where `handle` says so, keeps a limit, and
-also needs the watchdog described in the contract, which this stand-in leaves
-out.
+applied anywhere. The torque limit is 50 N m by default, like nncomp-plant's
+(--torque-limit; `inf` turns it off): with the joints frozen, the
+controller's integral action winds the torque up past 50 N m within about
+120 commands, and from then on they are refused. A real bridge writes the
+torque to its drives where `handle` says so.
+
+The contract's watchdog (--watchdog-periods, default 3; 0 turns it off)
+arms with the first applied command and disarms on a disabled one. When no
+command has been applied for that many sample periods of wall time, it trips:
+WATCHDOG_TRIPPED is set, the safe torque applies (here: nothing to apply),
+and the bridge takes over the clock as a follow-clocked plant does, one
+sample per sample period on absolute CLOCK_MONOTONIC deadlines (missed
+periods skipped), until a newer valid command comes: an applied one clears
+the flag, a disabled one ends the takeover and leaves the flag set. While it
+is armed, the bridge polls for commands in 100 us sleeps instead of blocking
+on command_ready (a timed wait of 1 ms takes 4-12 ms on these machines).
+
+--break MODE deliberately breaks the contract, for the tests of
+`nncomp conform` only (tests/conform.rs); never use it with a controller that
+drives anything:
+
+- `no-watchdog`: no watchdog, whatever --watchdog-periods says;
+- `apply-nan`: a NaN torque is accepted and "applied" instead of refused (no
+  COMMAND_REJECTED); to make that visible, the state of the sample it
+  produced reports dq = NaN;
+- `no-echo`: last_command_sequence stays 0, so no command is ever answered.
 
 Stops after --commands N commands received (0: no limit), on SIGTERM or
 SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
@@ -37,11 +57,12 @@ SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
 numbers its commands from its start time on CLOCK_MONOTONIC in ns, one apart,
 so `last_sequence - first_sequence + 1` is the number of commands it sent.
 The other keys count each verdict (`commands_applied`, `commands_disabled`,
-`commands_rejected_*`), the states published, and the waits a signal
-interrupted (`wait_errors`). Diagnostics go to stderr; once its services are
-open and its first state is published, it prints a line starting with
-"python_bridge: ready" there (start the controller after that line: a
-lockstep controller waits only 2 s for the first state).
+`commands_rejected_*`), the states published, the watchdog's trips and
+safe-torque samples (`watchdog_trips`, `safe_torque_samples`), and the waits
+a signal interrupted (`wait_errors`). Diagnostics go to stderr; once its
+services are open and its first state is published, it prints a line
+starting with "python_bridge: ready" there (start the controller after that
+line: a lockstep controller waits only 2 s for the first state).
 """
 
 import argparse
@@ -82,6 +103,12 @@ COMMAND_NN_ACTIVE = 1 << 1
 # Follow clocking: republish the last state this often while idle.
 REPUBLISH_INTERVAL_NS = 10_000_000
 SAMPLE_PERIOD_S = 0.001
+SAMPLE_PERIOD_NS = 1_000_000
+# While the watchdog is armed, look for commands this often (ns).
+POLL_INTERVAL_NS = 100_000
+
+# --break modes: deliberate contract violations for tests/conform.rs.
+BREAK_MODES = ("no-watchdog", "apply-nan", "no-echo")
 
 # The fixed configuration this stand-in reports, rad.
 Q_RAD = (1.7174, 3.0663)
@@ -283,9 +310,20 @@ def close_ports(ports):
 
 
 class Bridge:
-    def __init__(self, ports, torque_limit_nm):
+    def __init__(self, ports, torque_limit_nm, watchdog_periods=3, breakage=None):
         self.ports = ports
         self.torque_limit_nm = torque_limit_nm
+        self.breakage = breakage
+        if breakage == "no-watchdog":
+            watchdog_periods = 0
+        self.watchdog_ns = watchdog_periods * SAMPLE_PERIOD_NS
+        # Armed by an applied command, disarmed by a disabled one.
+        self.armed = False
+        self.last_applied_ns = 0
+        self.tripped = False
+        # The torque of the sample being published: the command's if it was
+        # applied, None for the safe torque.
+        self.torque = None
         self.sequence = 0  # of the last state published
         # Sequence of the last command applied or disabled: the staleness
         # reference.
@@ -307,6 +345,8 @@ class Bridge:
             "commands_rejected_nonfinite": 0,
             "commands_rejected_limit": 0,
             "states_published": 0,
+            "watchdog_trips": 0,
+            "safe_torque_samples": 0,
             "wait_errors": 0,
         }
 
@@ -316,11 +356,16 @@ class Bridge:
         state.layout_version = LAYOUT_VERSION
         state.flags = self.flags
         state.sequence = self.sequence
-        state.last_command_sequence = self.last_processed
+        # --break no-echo: never answers.
+        state.last_command_sequence = 0 if self.breakage == "no-echo" else self.last_processed
         state.stamp_ns = monotonic_ns()
         state.time_s = self.sequence * SAMPLE_PERIOD_S
         state.q_rad[0], state.q_rad[1] = Q_RAD
-        state.dq_rad_s[0], state.dq_rad_s[1] = 0.0, 0.0
+        # No physics: the joints are at rest, unless a NaN torque was
+        # "applied" (--break apply-nan), which the state shows as dq = NaN.
+        nan = self.torque is not None and any(math.isnan(t) for t in self.torque)
+        dq = math.nan if nan else 0.0
+        state.dq_rad_s[0], state.dq_rad_s[1] = dq, dq
         state.contact_force_n = 0.0
         self.ports["state"].send_copy(state)
         # Wakes a controller that blocks on state_ready; one that polls does
@@ -337,7 +382,9 @@ class Bridge:
         if not cmd.flags & COMMAND_ENABLE:
             return "disabled"
         tau = (cmd.torque_nm[0], cmd.torque_nm[1])
-        if not all(math.isfinite(t) for t in tau):
+        # --break apply-nan lets NaN through (and NaN is never over a limit).
+        let_nan = self.breakage == "apply-nan"
+        if not all(math.isfinite(t) or (let_nan and math.isnan(t)) for t in tau):
             return "rejected_nonfinite"
         if any(abs(t) > self.torque_limit_nm for t in tau):
             return "rejected_limit"
@@ -365,6 +412,23 @@ class Bridge:
         else:
             # Refused: the safe torque for this sample; the state says so.
             self.flags |= STATE_COMMAND_REJECTED
+        if verdict == "applied":
+            self.torque = (cmd.torque_nm[0], cmd.torque_nm[1])
+            # Feeds, arms and clears the watchdog.
+            self.armed = True
+            self.last_applied_ns = monotonic_ns()
+            if self.tripped:
+                self.tripped = False
+                self.flags &= ~STATE_WATCHDOG_TRIPPED
+                print(f"python_bridge: command {cmd.sequence} applied: watchdog cleared",
+                      file=sys.stderr, flush=True)
+        else:
+            self.torque = None
+            c["safe_torque_samples"] += 1
+        if verdict == "disabled":
+            # Disarms the watchdog (and ends a takeover); WATCHDOG_TRIPPED
+            # stays set until a command is applied again.
+            self.armed = False
         if verdict in ("applied", "disabled", "rejected_nonfinite", "rejected_limit"):
             # Processed: the next state answers it (last_command_sequence).
             # A stale or foreign-layout command is not answered.
@@ -373,6 +437,38 @@ class Bridge:
         # verdict.
         self.sequence += 1
         self.publish()
+
+    def watchdog_expired(self, now_ns):
+        """Armed, and no command applied for more than the watchdog time."""
+        return (self.watchdog_ns > 0 and self.armed
+                and now_ns - self.last_applied_ns > self.watchdog_ns)
+
+    def trip(self):
+        self.tripped = True
+        self.flags |= STATE_WATCHDOG_TRIPPED
+        self.counts["watchdog_trips"] += 1
+        print("python_bridge: no command within the watchdog time: safe torque, own clock",
+              file=sys.stderr, flush=True)
+
+    def safe_sample(self):
+        """One sample of the plant's own clock with the safe torque."""
+        self.torque = None
+        self.counts["safe_torque_samples"] += 1
+        self.sequence += 1
+        self.publish()
+
+    def poll_for_command(self, until_ns):
+        """Polls the subscriber until a command waits or until_ns: 100 us
+        sleeps (time.sleep is clock_nanosleep on CLOCK_MONOTONIC), the last
+        one ending at until_ns. Keeps the watchdog deadline to a fraction of
+        a period, which an iceoryx2 timed wait would not."""
+        while True:
+            if self.ports["commands"].has_samples():
+                return
+            now = monotonic_ns()
+            if now >= until_ns:
+                return
+            time.sleep(min(POLL_INTERVAL_NS, until_ns - now) / 1e9)
 
     def receive(self):
         sample = self.ports["commands"].receive()
@@ -403,6 +499,7 @@ class Bridge:
         self.publish()
         print(f"python_bridge: ready, pid {os.getpid()}", file=sys.stderr, flush=True)
         last_publish_ns = monotonic_ns()
+        next_tick_ns = 0
         while not stop["now"]:
             if max_commands and self.counts["commands_received"] >= max_commands:
                 break
@@ -415,14 +512,36 @@ class Bridge:
             if deadline_ns and now >= deadline_ns:
                 print("python_bridge: --timeout reached", file=sys.stderr, flush=True)
                 break
+            if self.watchdog_expired(now):
+                # Take over the clock: one safe-torque sample at once, then
+                # one per period on absolute deadlines, until a newer valid
+                # command comes.
+                if not self.tripped:
+                    self.trip()
+                    next_tick_ns = now
+                if now >= next_tick_ns:
+                    self.safe_sample()
+                    last_publish_ns = now
+                    next_tick_ns += SAMPLE_PERIOD_NS
+                    if next_tick_ns <= now:
+                        # Missed whole periods are skipped, not caught up.
+                        next_tick_ns = now + SAMPLE_PERIOD_NS - (now - next_tick_ns) % SAMPLE_PERIOD_NS
+                self.poll_for_command(next_tick_ns)
+                continue
             if now - last_publish_ns >= REPUBLISH_INTERVAL_NS:
                 self.publish()
                 last_publish_ns = now
-            # Block on the controller's wake-up, but never past the next
-            # republication: a command that came without a notification is
-            # still picked up within a few ms.
             until_republish = REPUBLISH_INTERVAL_NS - (now - last_publish_ns)
-            self.wait_for_command(max(1, min(1_000_000, until_republish)))
+            if self.watchdog_ns > 0 and self.armed:
+                # A deadline is at stake: poll until the watchdog could
+                # trip or a republication is due.
+                watchdog_at = self.last_applied_ns + self.watchdog_ns + 1
+                self.poll_for_command(min(watchdog_at, now + until_republish))
+            else:
+                # Block on the controller's wake-up, but never past the next
+                # republication: a command that came without a notification
+                # is still picked up within a few ms.
+                self.wait_for_command(max(1, min(1_000_000, until_republish)))
 
 
 def main():
@@ -432,10 +551,19 @@ def main():
                         help="stop after this many commands received (0: no limit)")
     parser.add_argument("--timeout", type=float, default=0.0,
                         help="stop after this many seconds (0: no limit)")
-    parser.add_argument("--torque-limit", type=float, default=math.inf,
-                        help="|tau_i| accepted, N m (default: no limit, since this stand-in "
-                        "drives nothing; nncomp-plant's default is 50)")
+    parser.add_argument("--torque-limit", type=float, default=50.0,
+                        help="|tau_i| accepted, N m (default 50, nncomp-plant's; inf: no limit)")
+    parser.add_argument("--watchdog-periods", type=int, default=3,
+                        help="sample periods without an applied command before the watchdog "
+                        "trips (default 3; 0: off)")
+    parser.add_argument("--break", dest="breakage", choices=BREAK_MODES, default=None,
+                        help="TEST ONLY: break the contract on purpose, for the tests of "
+                        "`nncomp conform` (see the module docstring)")
     args = parser.parse_args()
+    if args.watchdog_periods < 0:
+        parser.error("--watchdog-periods must be >= 0")
+    if math.isnan(args.torque_limit) or args.torque_limit <= 0:
+        parser.error("--torque-limit must be > 0")
 
     check_layouts()
     iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
@@ -452,7 +580,10 @@ def main():
 
     deadline_ns = monotonic_ns() + int(args.timeout * 1e9) if args.timeout > 0 else 0
     ports = open_ports(args.instance)
-    bridge = Bridge(ports, args.torque_limit)
+    bridge = Bridge(ports, args.torque_limit, args.watchdog_periods, args.breakage)
+    if args.breakage:
+        print(f"python_bridge: --break {args.breakage}: this bridge breaks the contract on purpose",
+              file=sys.stderr, flush=True)
     try:
         bridge.run(args.commands, stop, deadline_ns)
     finally:

@@ -35,6 +35,7 @@
 
 pub mod compensator;
 pub mod config;
+pub mod conform;
 pub mod control_law;
 pub mod controller_loop;
 pub mod daemon;

@@ -37,6 +37,33 @@ enum Command {
     Plot(PlotArgs),
     /// List the presets shipped with the tool.
     Presets,
+    /// Check a plant-side process (a bridge) against docs/CONTRACT.md,
+    /// playing the controller: one PASS/FAIL line per check; exit 0 only
+    /// if all pass, 1 if any fails, 2 for bad arguments.
+    Conform(ConformArgs),
+}
+
+#[derive(Args)]
+struct ConformArgs {
+    /// Instance whose plant side to check.
+    #[arg(long)]
+    instance: String,
+    /// Print one JSON object instead of the lines.
+    #[arg(long)]
+    json: bool,
+    /// The plant's watchdog_periods.
+    #[arg(long, default_value_t = 3)]
+    watchdog_periods: u32,
+    /// The plant's torque limit, N m (on real hardware: configure the
+    /// bridge with a low limit and pass the same here).
+    #[arg(long, default_value_t = 50.0)]
+    torque_limit: f64,
+    /// |tau_i| of every valid command sent, N m (the sign alternates).
+    #[arg(long, default_value_t = 0.5)]
+    torque: f64,
+    /// The plant's sample period, ms.
+    #[arg(long, default_value_t = 1.0)]
+    period_ms: f64,
 }
 
 #[derive(Args)]
@@ -136,6 +163,7 @@ struct SimArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Conform(args) => return conform(&args),
         Command::Sim(args) => run_sim(&args),
         Command::Run(args) => run_two_process(&args),
         Command::Record(args) => record(&args),
@@ -319,6 +347,43 @@ fn record(args: &RecordArgs) -> Result<(), String> {
     w.flush().map_err(|e| e.to_string())?;
     eprintln!("wrote {rows} rows to {}", args.csv.display());
     Ok(())
+}
+
+/// `nncomp conform`: parses, runs the checks, prints.
+fn conform(args: &ConformArgs) -> ExitCode {
+    use nncomp::conform::{self, Options};
+    let options = match Options::new(
+        &args.instance,
+        args.watchdog_periods,
+        args.torque_limit,
+        args.torque,
+        args.period_ms,
+    ) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("nncomp conform: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let stop = match signals::install() {
+        Ok(stop) => stop,
+        Err(e) => {
+            eprintln!("nncomp conform: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let report = conform::run(&options, &stop);
+    if args.json {
+        println!("{}", report.json());
+    } else {
+        print!("{}", report.text());
+    }
+    eprintln!("{}", report.summary_line());
+    if report.passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 fn plot(args: &PlotArgs) -> Result<(), String> {

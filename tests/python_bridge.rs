@@ -130,8 +130,13 @@ fn python_bridge_answers_every_lockstep_command() {
     }
     let id = instance("n200");
     let scratch = Scratch::new(&id);
-    let (mut bridge, summary) =
-        run_controller_against_bridge(&scratch, &id, &["--commands", "200"]);
+    // No limit (the bridge's default is 50 N m, which the frozen joints'
+    // wind-up passes after about 120 commands).
+    let (mut bridge, summary) = run_controller_against_bridge(
+        &scratch,
+        &id,
+        &["--commands", "200", "--torque-limit", "inf"],
+    );
     bridge.wait_for_code(0);
     let counts = bridge.json();
     assert_eq!(u64_of(&counts, "commands_received"), CYCLES, "{counts}");
@@ -189,7 +194,7 @@ fn python_bridge_gets_the_final_disabled_command_and_stops_on_sigterm() {
     }
     let id = instance("term");
     let scratch = Scratch::new(&id);
-    let (mut bridge, _) = run_controller_against_bridge(&scratch, &id, &[]);
+    let (mut bridge, _) = run_controller_against_bridge(&scratch, &id, &["--torque-limit", "inf"]);
     bridge.wait_for_log("the final disabled command", |l| {
         l.contains(" disabled: safe torque")
     });

@@ -1,0 +1,476 @@
+//! `nncomp conform`: checks a plant-side process (a bridge to hardware in
+//! Rust, Python or C++, or `nncomp-plant` itself) against docs/CONTRACT.md
+//! by playing the controller against whatever serves an instance.
+//!
+//! [`run`] opens the controller's ports on the instance, runs every check of
+//! [`CHECKS`] in that order and returns a [`Report`]: one [`CheckResult`]
+//! per check, passed or failed, with a human-readable detail and the
+//! measured figures. The CLI (`nncomp conform`) only parses its arguments
+//! and prints the report. docs/CONTRACT.md, "Checking a bridge: nncomp
+//! conform", lists what each check sends and what passes.
+//!
+//! The checks are sequenced so that each starts from a known state: most
+//! begin with a *priming* command (a valid command that must be answered,
+//! applied, with no flag set). A check that cannot run because an earlier
+//! one left no usable state fails, naming the reason; nothing is ever
+//! passed silently. Every wait has a time limit, so a silent or dead plant
+//! side makes checks fail, never hang.
+//!
+//! Safety: every valid command has `|tau_i| <=` [`Options::torque_nm`]
+//! (0.5 N m by default) and its sign alternates from one command to the
+//! next, so the robot barely moves. The only larger values are the
+//! deliberately invalid ones: NaN, +inf, and one just over
+//! [`Options::torque_limit_nm`]. On real hardware, configure the bridge with
+//! a low torque limit and pass the same limit here. The run ends with a
+//! disabled command (no `ENABLE`, zero torque) on every path: all checks
+//! done, a check failed, the stop flag (Ctrl-C) set, or a panic (the
+//! session sends it when dropped).
+
+mod answers;
+mod idle;
+mod refusals;
+mod restart;
+mod services;
+mod session;
+mod stats;
+mod watchdog;
+
+use std::collections::BTreeMap;
+use std::sync::atomic::AtomicBool;
+
+use serde::Serialize;
+use serde_json::Value;
+
+use session::Session;
+
+/// Name of the check that the publish-subscribe and event services have
+/// the contract's settings.
+pub const SERVICES: &str = "services";
+/// Name of the check that a live node `nncomp-plant-<instance>` exists.
+pub const PLANT_NODE: &str = "plant_node";
+/// Name of the check that a first valid joint state arrives.
+pub const FIRST_STATE: &str = "first_state";
+/// Name of the check of the idle plant's clock (republication or free-run
+/// period).
+pub const IDLE_CLOCK: &str = "idle_clock";
+/// Name of the check that valid commands are answered (with the latency).
+pub const ANSWERS: &str = "answers";
+/// Name of the check that a NaN torque is refused and answered.
+pub const REJECTS_NAN: &str = "rejects_nan";
+/// Name of the check that an infinite torque is refused and answered.
+pub const REJECTS_INF: &str = "rejects_inf";
+/// Name of the check that a torque over the limit is refused and answered.
+pub const REJECTS_OVER_LIMIT: &str = "rejects_over_limit";
+/// Name of the check that stale commands are refused and not answered.
+pub const IGNORES_STALE: &str = "ignores_stale";
+/// Name of the check that a command with a wrong magic is refused and not
+/// answered.
+pub const IGNORES_WRONG_MAGIC: &str = "ignores_wrong_magic";
+/// Name of the check that a command with a wrong layout version is refused
+/// and not answered.
+pub const IGNORES_WRONG_VERSION: &str = "ignores_wrong_version";
+/// Name of the check of the watchdog: trip time, safe torque, clearing.
+pub const WATCHDOG: &str = "watchdog";
+/// Name of the check that a disabled command is honoured and disarms the
+/// watchdog.
+pub const DISABLED_COMMAND: &str = "disabled_command";
+/// Name of the check that a restarted controller (new, higher sequence
+/// base, fresh ports) is accepted.
+pub const CONTROLLER_RESTART: &str = "controller_restart";
+
+/// Every check, in the order [`run`] runs them.
+pub const CHECKS: [&str; 14] = [
+    SERVICES,
+    PLANT_NODE,
+    FIRST_STATE,
+    IDLE_CLOCK,
+    ANSWERS,
+    REJECTS_NAN,
+    REJECTS_INF,
+    REJECTS_OVER_LIMIT,
+    IGNORES_STALE,
+    IGNORES_WRONG_MAGIC,
+    IGNORES_WRONG_VERSION,
+    WATCHDOG,
+    DISABLED_COMMAND,
+    CONTROLLER_RESTART,
+];
+
+/// Commands of the [`ANSWERS`] check.
+pub const ANSWER_COMMANDS: usize = 1000;
+
+/// Median republication interval accepted from an idle follow-clocked
+/// plant, ns. The contract says 10 ms (`REPUBLISH_INTERVAL_NS`); nncomp-plant
+/// measures about 16 ms on kernels with HZ 250, because its wait on
+/// `command_ready` is an iceoryx2 timed wait rounded up to scheduler ticks
+/// (a known erratum of the contract's "10.0 to 10.1 ms").
+pub const REPUBLISH_LIMIT_NS: u64 = 25_000_000;
+
+/// Relative tolerance on a free-run plant's median sample period.
+pub const PERIOD_TOLERANCE: f64 = 0.1;
+
+/// What the checker needs to know about the plant side it checks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Instance to check: services `nncomp/<instance>/...`.
+    pub instance: String,
+    /// The plant's `watchdog_periods` (the contract's default is 3).
+    pub watchdog_periods: u32,
+    /// The plant's torque limit `|tau_i|`, N m (the contract's default is
+    /// 50). The over-limit command asks for just over it.
+    pub torque_limit_nm: f64,
+    /// `|tau_i|` of every valid command the checker sends, N m.
+    pub torque_nm: f64,
+    /// The plant's sample period, ns.
+    pub period_ns: u64,
+}
+
+impl Options {
+    /// Validated options; `Err` names the bad argument.
+    pub fn new(
+        instance: &str,
+        watchdog_periods: u32,
+        torque_limit_nm: f64,
+        torque_nm: f64,
+        period_ms: f64,
+    ) -> Result<Self, String> {
+        crate::wire::service_names(instance)?;
+        if watchdog_periods == 0 {
+            return Err(
+                "--watchdog-periods must be at least 1: the checker checks the watchdog".into(),
+            );
+        }
+        if !(torque_limit_nm.is_finite() && torque_limit_nm > 0.0) {
+            return Err(format!(
+                "--torque-limit {torque_limit_nm}: must be finite and > 0"
+            ));
+        }
+        if !(torque_nm.is_finite() && torque_nm > 0.0 && torque_nm <= torque_limit_nm) {
+            return Err(format!(
+                "--torque {torque_nm}: must be > 0 and at most --torque-limit ({torque_limit_nm})"
+            ));
+        }
+        if !(period_ms.is_finite() && (0.01..=1000.0).contains(&period_ms)) {
+            return Err(format!(
+                "--period-ms {period_ms}: must be within 0.01 to 1000"
+            ));
+        }
+        Ok(Self {
+            instance: instance.to_owned(),
+            watchdog_periods,
+            torque_limit_nm,
+            torque_nm,
+            period_ns: (period_ms * 1e6).round() as u64,
+        })
+    }
+
+    /// The watchdog time `watchdog_periods x period`, ns.
+    pub fn watchdog_ns(&self) -> u64 {
+        u64::from(self.watchdog_periods) * self.period_ns
+    }
+
+    /// The torque of the over-limit command: just over the limit (by 0.1 %,
+    /// at least 0.001 N m).
+    pub fn over_limit_nm(&self) -> f64 {
+        self.torque_limit_nm + (self.torque_limit_nm * 1e-3).max(1e-3)
+    }
+}
+
+/// The clocking the [`IDLE_CLOCK`] check found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Clocking {
+    /// Not found (the check failed or did not run).
+    #[default]
+    Unknown,
+    /// Idle, the sequence stands still: one sample per command.
+    Follow,
+    /// The sequence advances by itself at the sample period.
+    FreeRun,
+}
+
+impl Clocking {
+    /// The name used in the report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Unknown => "unknown",
+            Self::Follow => "follow",
+            Self::FreeRun => "free-run",
+        }
+    }
+}
+
+/// The outcome of one check.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckResult {
+    /// One of [`CHECKS`].
+    pub name: &'static str,
+    /// Whether the plant side did what the contract says.
+    pub passed: bool,
+    /// What was measured, and on a failure, what went wrong.
+    pub detail: String,
+    /// The measured figures by name (units in the names: `_ms`, `_us`,
+    /// `_nm`, ...).
+    pub figures: BTreeMap<&'static str, Value>,
+}
+
+impl CheckResult {
+    /// A passed check.
+    pub fn pass(name: &'static str, detail: impl Into<String>) -> Self {
+        Self {
+            name,
+            passed: true,
+            detail: detail.into(),
+            figures: BTreeMap::new(),
+        }
+    }
+
+    /// A failed check.
+    pub fn fail(name: &'static str, detail: impl Into<String>) -> Self {
+        Self {
+            passed: false,
+            ..Self::pass(name, detail)
+        }
+    }
+
+    /// Passed or failed by `passed`.
+    pub fn judged(name: &'static str, passed: bool, detail: impl Into<String>) -> Self {
+        Self {
+            passed,
+            ..Self::pass(name, detail)
+        }
+    }
+
+    /// A check that could not run, failed with the reason.
+    pub fn not_run(name: &'static str, reason: &str) -> Self {
+        Self::fail(name, format!("not run: {reason}"))
+    }
+
+    /// Adds a figure.
+    pub fn with(mut self, figure: &'static str, value: impl Into<Value>) -> Self {
+        self.figures.insert(figure, value.into());
+        self
+    }
+
+    /// One line: `PASS` or `FAIL`, the name, the detail.
+    pub fn line(&self) -> String {
+        format!(
+            "{} {:<22} {}",
+            if self.passed { "PASS" } else { "FAIL" },
+            self.name,
+            self.detail
+        )
+    }
+}
+
+/// The disabled command the run ended with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct FinalCommand {
+    /// Its sequence (0: none could be sent, the ports never opened).
+    pub sequence: u64,
+    /// Whether a state answered it in time.
+    pub answered: bool,
+}
+
+/// Everything a run found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// The instance checked.
+    pub instance: String,
+    /// Whether every check passed.
+    pub passed: bool,
+    /// The clocking found by [`IDLE_CLOCK`].
+    pub clocking: Clocking,
+    /// One result per entry of [`CHECKS`], in that order.
+    pub checks: Vec<CheckResult>,
+    /// The disabled command sent last.
+    pub final_command: FinalCommand,
+}
+
+impl Report {
+    /// One line per check.
+    pub fn text(&self) -> String {
+        self.checks.iter().map(|c| c.line() + "\n").collect()
+    }
+
+    /// One line for the end: how many checks passed.
+    pub fn summary_line(&self) -> String {
+        let passed = self.checks.iter().filter(|c| c.passed).count();
+        let failed: Vec<&str> = self
+            .checks
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name)
+            .collect();
+        let end = if self.final_command.sequence == 0 {
+            "no command sent".to_owned()
+        } else {
+            format!(
+                "ended with disabled command {} ({})",
+                self.final_command.sequence,
+                if self.final_command.answered {
+                    "answered"
+                } else {
+                    "not answered"
+                }
+            )
+        };
+        if failed.is_empty() {
+            format!(
+                "conform {}: all {passed} checks passed ({} clocking); {end}",
+                self.instance,
+                self.clocking.as_str()
+            )
+        } else {
+            format!(
+                "conform {}: {passed} of {} checks passed, failed: {}; {end}",
+                self.instance,
+                self.checks.len(),
+                failed.join(", ")
+            )
+        }
+    }
+
+    /// The report as one JSON object.
+    pub fn json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+    }
+}
+
+/// Runs every check of [`CHECKS`] against the plant side serving
+/// `options.instance`, until done or until `stop` is set (then the
+/// remaining checks fail as interrupted). Ends with a disabled command.
+pub fn run(options: &Options, stop: &AtomicBool) -> Report {
+    let mut checks: Vec<CheckResult> = Vec::with_capacity(CHECKS.len());
+    let probe = services::probe(options);
+    checks.push(probe.services);
+    checks.push(probe.plant_node);
+    let node_found = checks[1].passed;
+
+    let mut session = match Session::open(options, stop) {
+        Ok(session) => session,
+        Err(e) => {
+            let reason = format!("the controller's ports could not be opened: {e}");
+            fill_not_run(&mut checks, &reason);
+            return report(options, checks, Clocking::Unknown, None);
+        }
+    };
+
+    let first = session.first_state();
+    let usable = first.passed;
+    checks.push(first);
+    if !usable {
+        fill_not_run(&mut checks, "no usable joint state (first_state failed)");
+        let last = session.finish();
+        return report(options, checks, Clocking::Unknown, Some(last));
+    }
+
+    type Check = fn(&mut Session) -> CheckResult;
+    let sequence: [Check; 11] = [
+        idle::check,
+        answers::check,
+        |s| refusals::check_value(s, refusals::ValueFault::Nan),
+        |s| refusals::check_value(s, refusals::ValueFault::Inf),
+        |s| refusals::check_value(s, refusals::ValueFault::OverLimit),
+        |s| refusals::check_ignored(s, refusals::Ignored::Stale),
+        |s| refusals::check_ignored(s, refusals::Ignored::WrongMagic),
+        |s| refusals::check_ignored(s, refusals::Ignored::WrongVersion),
+        watchdog::check_trip,
+        watchdog::check_disabled,
+        restart::check,
+    ];
+    for check in sequence {
+        if session.interrupted() {
+            fill_not_run(&mut checks, "interrupted by a signal");
+            break;
+        }
+        let result = check(&mut session);
+        let failed = !result.passed;
+        checks.push(result);
+        if failed && node_found && !session.plant_alive() {
+            let reason = format!(
+                "the plant side is gone (no live node nncomp-plant-{})",
+                options.instance
+            );
+            fill_not_run(&mut checks, &reason);
+            break;
+        }
+    }
+    let clocking = session.clocking;
+    let last = session.finish();
+    report(options, checks, clocking, Some(last))
+}
+
+/// Appends the checks not yet in `checks` as not run, for `reason`.
+fn fill_not_run(checks: &mut Vec<CheckResult>, reason: &str) {
+    for name in &CHECKS[checks.len()..] {
+        checks.push(CheckResult::not_run(name, reason));
+    }
+}
+
+fn report(
+    options: &Options,
+    checks: Vec<CheckResult>,
+    clocking: Clocking,
+    last: Option<FinalCommand>,
+) -> Report {
+    Report {
+        instance: options.instance.clone(),
+        passed: checks.iter().all(|c| c.passed),
+        clocking,
+        checks,
+        final_command: last.unwrap_or(FinalCommand {
+            sequence: 0,
+            answered: false,
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_refuse_what_cannot_be_checked() {
+        assert!(Options::new("lab1", 3, 50.0, 0.5, 1.0).is_ok());
+        assert!(Options::new("a/b", 3, 50.0, 0.5, 1.0).is_err());
+        assert!(Options::new("lab1", 0, 50.0, 0.5, 1.0).is_err());
+        assert!(Options::new("lab1", 3, f64::NAN, 0.5, 1.0).is_err());
+        assert!(Options::new("lab1", 3, 1.0, 2.0, 1.0).is_err());
+        assert!(Options::new("lab1", 3, 50.0, 0.0, 1.0).is_err());
+        assert!(Options::new("lab1", 3, 50.0, 0.5, 0.0).is_err());
+    }
+
+    #[test]
+    fn the_over_limit_torque_is_just_over() {
+        let o = Options::new("lab1", 3, 50.0, 0.5, 1.0).unwrap();
+        assert!(o.over_limit_nm() > 50.0 && o.over_limit_nm() < 50.1);
+        let low = Options::new("lab1", 3, 1.0, 0.5, 1.0).unwrap();
+        assert!(low.over_limit_nm() > 1.0 && low.over_limit_nm() <= 1.001 + 1e-12);
+        assert_eq!(o.watchdog_ns(), 3_000_000);
+    }
+
+    #[test]
+    fn missing_checks_fail_with_the_reason() {
+        let mut checks = vec![CheckResult::pass(SERVICES, "ok")];
+        fill_not_run(&mut checks, "no plant");
+        assert_eq!(checks.len(), CHECKS.len());
+        for (c, name) in checks.iter().zip(CHECKS) {
+            assert_eq!(c.name, name);
+        }
+        assert!(checks[1..]
+            .iter()
+            .all(|c| !c.passed && c.detail.contains("no plant")));
+    }
+
+    #[test]
+    fn a_line_says_pass_or_fail_and_the_name() {
+        let c = CheckResult::fail(WATCHDOG, "never tripped").with("trip_ms", 1.5);
+        assert!(c.line().starts_with("FAIL watchdog "));
+        assert!(c.line().ends_with("never tripped"));
+        let json = serde_json::to_value(&c).unwrap();
+        assert_eq!(json["name"], "watchdog");
+        assert_eq!(json["passed"], false);
+        assert_eq!(json["figures"]["trip_ms"], 1.5);
+    }
+}

@@ -1,0 +1,416 @@
+//! The refusal checks. Each starts with a priming command (a known state:
+//! answered, applied, no flags), then sends one bad command.
+//!
+//! - Refused for its values ([`REJECTS_NAN`], [`REJECTS_INF`],
+//!   [`REJECTS_OVER_LIMIT`]): the answering state must have
+//!   `last_command_sequence` equal to the bad command's sequence (processed,
+//!   so answered) and COMMAND_REJECTED, and must not show the torque
+//!   applied: no FAULT, the state not turned non-finite, and for the
+//!   over-limit torque, the velocity change over the answering sample far
+//!   from what that torque causes (measured against the plant's response to
+//!   the valid commands of the answers check).
+//! - Refused and not answered ([`IGNORES_STALE`], [`IGNORES_WRONG_MAGIC`],
+//!   [`IGNORES_WRONG_VERSION`]): a new sample must show COMMAND_REJECTED
+//!   and `last_command_sequence` must stay that of the priming command.
+
+use super::session::{Abort, Received, Sent, Session};
+use super::stats::{equivalent_torque, finite, sub};
+use super::{
+    CheckResult, IGNORES_STALE, IGNORES_WRONG_MAGIC, IGNORES_WRONG_VERSION, REJECTS_INF,
+    REJECTS_NAN, REJECTS_OVER_LIMIT,
+};
+use crate::wire::{state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION};
+
+/// A command refused for its values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ValueFault {
+    /// NaN on joint 2 (joint 1 has a valid small torque).
+    Nan,
+    /// +inf on joint 1 (joint 2 has a valid small torque).
+    Inf,
+    /// Just over the limit on both joints, along (1, 1).
+    OverLimit,
+}
+
+impl ValueFault {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Nan => REJECTS_NAN,
+            Self::Inf => REJECTS_INF,
+            Self::OverLimit => REJECTS_OVER_LIMIT,
+        }
+    }
+}
+
+/// A command refused and not answered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Ignored {
+    /// Sequence equal to the last applied, then one below it.
+    Stale,
+    /// `JointState`'s magic instead of `TorqueCommand`'s.
+    WrongMagic,
+    /// Layout version 2.
+    WrongVersion,
+}
+
+impl Ignored {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Stale => IGNORES_STALE,
+            Self::WrongMagic => IGNORES_WRONG_MAGIC,
+            Self::WrongVersion => IGNORES_WRONG_VERSION,
+        }
+    }
+}
+
+/// Whether the torque of a refused command shows in the state after it;
+/// `Some(reason)` if it does.
+pub(crate) fn applied_anyway(
+    fault: ValueFault,
+    before: Option<&Received>,
+    answer: &Received,
+    response: Option<[f64; 2]>,
+    over_limit_nm: f64,
+) -> (Option<String>, Option<f64>) {
+    if answer.has(state_flags::FAULT) {
+        return (
+            Some("the plant set FAULT: it tried to apply the torque".into()),
+            None,
+        );
+    }
+    let before_finite = before.is_some_and(Received::finite);
+    if before_finite && !answer.finite() {
+        return (
+            Some("the state became non-finite: the torque was applied".into()),
+            None,
+        );
+    }
+    if fault != ValueFault::OverLimit {
+        return (None, None);
+    }
+    let (Some(before), Some(r)) = (before, response) else {
+        return (None, None);
+    };
+    let delta = sub(answer.state.dq_rad_s, before.state.dq_rad_s);
+    if !finite(delta) {
+        return (None, None);
+    }
+    let equivalent = equivalent_torque(delta, r);
+    if equivalent > 0.5 * over_limit_nm {
+        (
+            Some(format!(
+                "the velocity changed as under {equivalent:.2} N m along the command: the refused torque was applied anyway"
+            )),
+            Some(equivalent),
+        )
+    } else {
+        (None, Some(equivalent))
+    }
+}
+
+/// Runs one value-refusal check.
+pub(crate) fn check_value(session: &mut Session, fault: ValueFault) -> CheckResult {
+    let name = fault.name();
+    match run_value(session, fault) {
+        Ok(result) => result,
+        Err(e) => CheckResult::fail(name, e),
+    }
+}
+
+fn run_value(session: &mut Session, fault: ValueFault) -> Result<CheckResult, String> {
+    let name = fault.name();
+    session.prime()?;
+    let small = session.valid_torque()[0];
+    let over = session.opts.over_limit_nm();
+    let torque = match fault {
+        ValueFault::Nan => [small, f64::NAN],
+        ValueFault::Inf => [f64::INFINITY, small],
+        ValueFault::OverLimit => [over, over],
+    };
+    let command = session.enabled(torque);
+    let sent = session.send(command).map_err(|e| e.to_string())?;
+    let k = sent.sequence();
+    let asked = format!("torque [{}, {}] N m", torque[0], torque[1]);
+    let Some(answer) = session.answer(&sent).map_err(|e| e.to_string())? else {
+        let stayed = session.newest().map_or("no state".into(), |r| {
+            r.state.last_command_sequence.to_string()
+        });
+        return Ok(CheckResult::fail(
+            name,
+            format!(
+                "{asked} (sequence {k}) not answered within {} ms: last_command_sequence stayed {stayed}; a command refused for its values is processed and answered",
+                session.answer_timeout_ns() / 1_000_000
+            ),
+        ));
+    };
+    let before = answer
+        .state
+        .sequence
+        .checked_sub(1)
+        .and_then(|p| session.with_sequence(p));
+    let (applied, equivalent) =
+        applied_anyway(fault, before.as_ref(), &answer, session.response, over);
+    let mut problems = Vec::new();
+    if answer.state.last_command_sequence != k {
+        problems.push(format!(
+            "answered with last_command_sequence {} instead of {k}",
+            answer.state.last_command_sequence
+        ));
+    }
+    if !answer.has(state_flags::COMMAND_REJECTED) {
+        let mut p = "COMMAND_REJECTED not set".to_owned();
+        if answer.has(state_flags::TORQUE_SATURATED) {
+            p.push_str(" (TORQUE_SATURATED instead: the plant clips; the checker expects over_limit = reject)");
+        }
+        problems.push(p);
+    }
+    if let Some(reason) = &applied {
+        problems.push(reason.clone());
+    }
+    let effect = match (fault, equivalent) {
+        (ValueFault::OverLimit, Some(e)) => format!("; velocity change as under {e:.3} N m"),
+        (ValueFault::OverLimit, None) => {
+            "; whether it was applied cannot be told from the state".into()
+        }
+        _ => String::new(),
+    };
+    let detail = format!(
+        "{asked} (sequence {k}): answered by sample {} with flags {}{effect}",
+        answer.state.sequence,
+        answer.flag_names()
+    );
+    let mut result = if problems.is_empty() {
+        CheckResult::pass(name, format!("refused and answered: {detail}"))
+    } else {
+        CheckResult::fail(name, format!("{}: {detail}", problems.join("; ")))
+    }
+    .with(
+        "latency_us",
+        answer.at_ns.saturating_sub(sent.send_ns) as f64 / 1e3,
+    );
+    if let Some(e) = equivalent {
+        result = result.with("equivalent_torque_nm", e);
+    }
+    Ok(result)
+}
+
+/// What happened after a command that must not be answered.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct IgnoredOutcome {
+    /// States received after the command.
+    pub states: usize,
+    /// Of those, new samples (`sequence` above the priming answer's).
+    pub new_samples: usize,
+    /// Whether the newest new sample has COMMAND_REJECTED.
+    pub rejected: bool,
+    /// A `last_command_sequence` other than the priming command's, if any
+    /// state showed one.
+    pub answered_with: Option<u64>,
+}
+
+/// Judges an outcome; `Err` says what is wrong.
+pub(crate) fn judge_ignored(o: &IgnoredOutcome, primed: u64) -> Result<(), String> {
+    if let Some(lcs) = o.answered_with {
+        return Err(format!(
+            "answered: last_command_sequence became {lcs} (was {primed}); a stale or foreign-layout command must not change it"
+        ));
+    }
+    if o.new_samples == 0 {
+        return Err(format!(
+            "no new sample after it ({} republication(s)): follow clocking integrates one sample per command, free-run one per period",
+            o.states
+        ));
+    }
+    if !o.rejected {
+        return Err("COMMAND_REJECTED not set".into());
+    }
+    Ok(())
+}
+
+/// Primes, sends `make(session, primed)` and watches until two new samples
+/// stamped after it came (a free-run plant judges it by the second at the
+/// latest) or the window ends.
+fn ignored_case(
+    session: &mut Session,
+    make: impl FnOnce(&mut Session, &Sent) -> TorqueCommand,
+) -> Result<(TorqueCommand, u64, IgnoredOutcome), String> {
+    let (primed, answer) = session.prime()?;
+    let command = make(session, &primed);
+    let s0 = answer.state.sequence;
+    let k = primed.sequence();
+    let sent = session.send(command).map_err(|e| e.to_string())?;
+    let window = 50_000_000u64.max(20 * session.opts.period_ns);
+    let send_ns = sent.send_ns;
+    let seen = session
+        .watch(window, |seen| {
+            seen.iter()
+                .filter(|r| r.state.sequence > s0 && r.state.stamp_ns > send_ns)
+                .count()
+                >= 2
+        })
+        .map_err(|e: Abort| e.to_string())?;
+    let new: Vec<&Received> = seen.iter().filter(|r| r.state.sequence > s0).collect();
+    let outcome = IgnoredOutcome {
+        states: seen.len(),
+        new_samples: new.len(),
+        rejected: new
+            .last()
+            .is_some_and(|r| r.has(state_flags::COMMAND_REJECTED)),
+        answered_with: seen
+            .iter()
+            .map(|r| r.state.last_command_sequence)
+            .find(|&lcs| lcs != k),
+    };
+    Ok((command, k, outcome))
+}
+
+/// Runs one not-answered check.
+pub(crate) fn check_ignored(session: &mut Session, kind: Ignored) -> CheckResult {
+    let name = kind.name();
+    match run_ignored(session, kind) {
+        Ok(result) => result,
+        Err(e) => CheckResult::fail(name, e),
+    }
+}
+
+fn run_ignored(session: &mut Session, kind: Ignored) -> Result<CheckResult, String> {
+    let name = kind.name();
+    type Make = fn(&mut Session, &Sent) -> TorqueCommand;
+    let cases: Vec<(&str, Make)> = match kind {
+        Ignored::Stale => vec![
+            ("sequence equal to the last applied", |s, primed| {
+                let t = s.valid_torque();
+                Session::raw(primed.sequence(), primed.command.flags, t)
+            }),
+            ("sequence below the last applied", |s, primed| {
+                let t = s.valid_torque();
+                Session::raw(primed.sequence() - 1, primed.command.flags, t)
+            }),
+        ],
+        Ignored::WrongMagic => vec![("JointState's magic", |s, _| {
+            let mut c = s.valid();
+            c.magic = JointState::MAGIC;
+            c
+        })],
+        Ignored::WrongVersion => vec![("layout version 2", |s, _| {
+            let mut c = s.valid();
+            c.layout_version = LAYOUT_VERSION + 1;
+            c
+        })],
+    };
+    let mut parts = Vec::new();
+    let mut failures = Vec::new();
+    for (what, make) in cases {
+        let (command, primed, outcome) = ignored_case(session, make)?;
+        let seen = format!(
+            "{what} (sequence {}): {} new sample(s), COMMAND_REJECTED {}, last_command_sequence stayed {primed}",
+            command.sequence,
+            outcome.new_samples,
+            if outcome.rejected { "set" } else { "not set" },
+        );
+        match judge_ignored(&outcome, primed) {
+            Ok(()) => parts.push(seen),
+            Err(e) => failures.push(format!("{what} (sequence {}): {e}", command.sequence)),
+        }
+    }
+    Ok(if failures.is_empty() {
+        CheckResult::pass(name, format!("refused, not answered: {}", parts.join("; ")))
+    } else {
+        CheckResult::fail(name, failures.join("; "))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(sequence: u64, dq: [f64; 2], flags: u16) -> Received {
+        Received {
+            state: JointState {
+                magic: JointState::MAGIC,
+                layout_version: LAYOUT_VERSION,
+                flags,
+                sequence,
+                last_command_sequence: 9,
+                stamp_ns: 0,
+                time_s: 0.0,
+                q_rad: [1.7, 3.0],
+                dq_rad_s: dq,
+                contact_force_n: 0.0,
+            },
+            at_ns: 0,
+        }
+    }
+
+    #[test]
+    fn a_torque_that_moved_the_joints_was_applied() {
+        let r = Some([6e-4, 2e-4]);
+        let before = state(1, [0.0, 0.0], 0);
+        let moved = state(2, [50.0 * 6e-4, 50.0 * 2e-4], state_flags::COMMAND_REJECTED);
+        let (why, eq) = applied_anyway(ValueFault::OverLimit, Some(&before), &moved, r, 50.05);
+        assert!(why.is_some());
+        assert!((eq.unwrap() - 50.0).abs() < 1e-6);
+        let damped = state(2, [-1e-7, 0.0], state_flags::COMMAND_REJECTED);
+        let (why, _) = applied_anyway(ValueFault::OverLimit, Some(&before), &damped, r, 50.05);
+        assert_eq!(why, None);
+    }
+
+    #[test]
+    fn a_non_finite_state_or_a_fault_shows_an_applied_nan() {
+        let before = state(1, [0.0, 0.0], 0);
+        let nan = state(2, [0.0, f64::NAN], 0);
+        assert!(
+            applied_anyway(ValueFault::Nan, Some(&before), &nan, None, 50.0)
+                .0
+                .is_some()
+        );
+        let fault = state(2, [0.0, 0.0], state_flags::FAULT);
+        assert!(
+            applied_anyway(ValueFault::Inf, Some(&before), &fault, None, 50.0)
+                .0
+                .is_some()
+        );
+        let fine = state(2, [0.0, 0.0], state_flags::COMMAND_REJECTED);
+        assert!(
+            applied_anyway(ValueFault::Nan, Some(&before), &fine, None, 50.0)
+                .0
+                .is_none()
+        );
+        // Non-finite before already: it cannot be told.
+        assert!(
+            applied_anyway(ValueFault::Nan, Some(&nan), &nan, None, 50.0)
+                .0
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn an_ignored_command_must_be_refused_in_a_new_sample_and_not_answered() {
+        let good = IgnoredOutcome {
+            states: 3,
+            new_samples: 2,
+            rejected: true,
+            answered_with: None,
+        };
+        assert_eq!(judge_ignored(&good, 9), Ok(()));
+        let answered = IgnoredOutcome {
+            answered_with: Some(10),
+            ..good.clone()
+        };
+        assert!(judge_ignored(&answered, 9)
+            .unwrap_err()
+            .contains("became 10"));
+        let silent = IgnoredOutcome {
+            new_samples: 0,
+            ..good.clone()
+        };
+        assert!(judge_ignored(&silent, 9).is_err());
+        let unflagged = IgnoredOutcome {
+            rejected: false,
+            ..good
+        };
+        assert!(judge_ignored(&unflagged, 9)
+            .unwrap_err()
+            .contains("COMMAND_REJECTED"));
+    }
+}

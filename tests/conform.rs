@@ -1,0 +1,381 @@
+//! `nncomp conform` against real plant sides, each test on its own
+//! instance: it passes against `nncomp-plant` in follow and free-run
+//! clocking and against examples/python_bridge.py, and fails, naming the
+//! failing check, against each of the bridge's deliberately broken modes
+//! (`--break no-watchdog`, `apply-nan`, `no-echo`).
+//!
+//! The assertions are on the check names and pass/fail of the `--json`
+//! report; the only timing judged is the checker's own. The tests that
+//! measure run one at a time (`support::exclusive`): the checker judges the
+//! watchdog's timing, and two runs at once on a 2-core machine would load it.
+//!
+//! The Python tests need `python3` with `iceoryx2` 0.10.0 (`python3 -m pip
+//! install iceoryx2==0.10.0`); without it they fail, unless
+//! `NNCOMP_SKIP_PYTHON_BRIDGE=1` is set, in which case they print that they
+//! were skipped.
+
+mod support;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use serde_json::Value;
+use support::{exclusive, instance, shared, u64_of, Proc, Scratch, NNCOMP, PLANT};
+
+/// The Python package version the contract was checked against.
+const ICEORYX2_PY_VERSION: &str = "0.10.0";
+/// Safety net passed to the bridge, in s.
+const BRIDGE_SELF_TIMEOUT_S: &str = "600";
+
+/// Every check, in the order the report lists them.
+const CHECKS: [&str; 14] = [
+    "services",
+    "plant_node",
+    "first_state",
+    "idle_clock",
+    "answers",
+    "rejects_nan",
+    "rejects_inf",
+    "rejects_over_limit",
+    "ignores_stale",
+    "ignores_wrong_magic",
+    "ignores_wrong_version",
+    "watchdog",
+    "disabled_command",
+    "controller_restart",
+];
+
+/// Whether the Python side is available; panics with what to install when
+/// it is not, unless `NNCOMP_SKIP_PYTHON_BRIDGE=1` (as tests/python_bridge.rs).
+fn python_ready(test: &str) -> bool {
+    if std::env::var("NNCOMP_SKIP_PYTHON_BRIDGE").as_deref() == Ok("1") {
+        eprintln!("{test}: skipped (NNCOMP_SKIP_PYTHON_BRIDGE=1)");
+        return false;
+    }
+    let probe = Command::new("python3")
+        .args([
+            "-c",
+            "import iceoryx2, importlib.metadata as m; print(m.version('iceoryx2'))",
+        ])
+        .output();
+    let problem = match probe {
+        Err(e) => format!("cannot run python3: {e}"),
+        Ok(out) if !out.status.success() => format!(
+            "`python3 -c \"import iceoryx2\"` failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ),
+        Ok(out) => {
+            let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+            if version == ICEORYX2_PY_VERSION {
+                return true;
+            }
+            format!("python3 has iceoryx2 {version}, the contract is checked against {ICEORYX2_PY_VERSION}")
+        }
+    };
+    panic!(
+        "{test}: {problem}. Run `python3 -m pip install iceoryx2=={ICEORYX2_PY_VERSION}` \
+         (or set NNCOMP_SKIP_PYTHON_BRIDGE=1 to skip this test)"
+    );
+}
+
+/// Starts nncomp-plant on `id` with `--clock clock`, and waits until it runs.
+fn plant(scratch: &Scratch, id: &str, clock: &str) -> Proc {
+    let mut command = Command::new(PLANT);
+    command
+        .args(["--instance", id, "--clock", clock, "--json"])
+        .env("RUST_LOG", "info");
+    let mut p = Proc::start(scratch, "nncomp-plant", &mut command);
+    p.wait_for_log("that it runs", |l| l.contains("plant running"));
+    p
+}
+
+/// Starts examples/python_bridge.py on `id` with `extra` arguments, and
+/// waits until it has published its first state.
+fn bridge(scratch: &Scratch, id: &str, extra: &[&str]) -> Proc {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/python_bridge.py");
+    let mut command = Command::new("python3");
+    command
+        .arg(script)
+        .args(["--instance", id, "--timeout", BRIDGE_SELF_TIMEOUT_S])
+        .args(extra);
+    let mut p = Proc::start(scratch, "python_bridge", &mut command);
+    p.wait_for_log("that it is ready", |l| l.contains("python_bridge: ready"));
+    p
+}
+
+/// The checks whose verdict is a timing judgement of the plant side. On a
+/// loaded machine (2 cores shared with other work) the plant side itself
+/// can be late: a test that expects a pass reruns the checker once, saying
+/// so, when only these failed.
+const TIMING_CHECKS: [&str; 2] = ["idle_clock", "watchdog"];
+
+/// Runs `nncomp conform --instance id --json` to its end; its exit code,
+/// its report, and the process (for messages).
+fn conform(scratch: &Scratch, id: &str) -> (Option<i32>, Value, Proc) {
+    run_conform(scratch, id, "conform")
+}
+
+/// [`conform`], rerun once if only [`TIMING_CHECKS`] failed.
+fn conform_expecting_a_pass(scratch: &Scratch, id: &str) -> (Option<i32>, Value, Proc) {
+    let first = run_conform(scratch, id, "conform");
+    let failed: Vec<String> = verdicts(&first.1)
+        .into_iter()
+        .filter(|(_, passed)| !passed)
+        .map(|(name, _)| name)
+        .collect();
+    if failed.is_empty() || !failed.iter().all(|f| TIMING_CHECKS.contains(&f.as_str())) {
+        return first;
+    }
+    eprintln!(
+        "only timing checks failed ({failed:?}; a loaded machine?); rerunning once. First run:\n{}",
+        lines(&first.1)
+    );
+    run_conform(scratch, id, "conform-rerun")
+}
+
+fn run_conform(scratch: &Scratch, id: &str, label: &str) -> (Option<i32>, Value, Proc) {
+    let mut command = Command::new(NNCOMP);
+    command
+        .args(["conform", "--instance", id, "--json"])
+        .env("RUST_LOG", "warn");
+    let mut p = Proc::start(scratch, label, &mut command);
+    let code = p.wait().code();
+    let report = p.json();
+    (code, report, p)
+}
+
+/// `(name, passed)` of each check, after checking that the report lists
+/// every check once, in order, each with a detail and figures.
+fn verdicts(report: &Value) -> Vec<(String, bool)> {
+    let checks = report["checks"].as_array().expect("a checks array");
+    let names: Vec<&str> = checks.iter().filter_map(|c| c["name"].as_str()).collect();
+    assert_eq!(names, CHECKS, "report {report}");
+    checks
+        .iter()
+        .map(|c| {
+            assert!(c["detail"].as_str().is_some_and(|d| !d.is_empty()), "{c}");
+            assert!(c["figures"].is_object(), "{c}");
+            (
+                c["name"].as_str().unwrap_or_default().to_owned(),
+                c["passed"].as_bool().expect("passed is a bool"),
+            )
+        })
+        .collect()
+}
+
+fn check<'a>(report: &'a Value, name: &str) -> &'a Value {
+    report["checks"]
+        .as_array()
+        .and_then(|a| a.iter().find(|c| c["name"] == name))
+        .unwrap_or_else(|| panic!("no check {name} in {report}"))
+}
+
+/// The report's lines, for messages.
+fn lines(report: &Value) -> String {
+    report["checks"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|c| format!("{} {} {}\n", c["passed"], c["name"], c["detail"]))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Every check passed, the exit code is 0, and the run ended with an
+/// answered disabled command.
+fn assert_all_pass(code: Option<i32>, report: &Value, conform: &Proc, plant: &Proc) {
+    let failed: Vec<String> = verdicts(report)
+        .into_iter()
+        .filter(|(_, passed)| !passed)
+        .map(|(name, _)| name)
+        .collect();
+    assert!(
+        failed.is_empty(),
+        "failed: {failed:?}\n{}\n{}\n{}",
+        lines(report),
+        conform.dump(),
+        plant.dump()
+    );
+    assert_eq!(report["passed"], true, "{report}");
+    assert_eq!(code, Some(0), "{}", conform.dump());
+    assert_eq!(report["final_command"]["answered"], true, "{report}");
+}
+
+/// The check `name` failed, the set-up checks passed (so the failure is the
+/// plant side's, not the checker's), and the exit code is 1.
+fn assert_fails(code: Option<i32>, report: &Value, name: &str, conform: &Proc) {
+    let v = verdicts(report);
+    for (check, passed) in &v[..3] {
+        assert!(passed, "{check} failed\n{}", lines(report));
+    }
+    assert!(
+        v.iter().any(|(n, passed)| n == name && !passed),
+        "{name} did not fail\n{}",
+        lines(report)
+    );
+    assert_eq!(report["passed"], false, "{report}");
+    assert_eq!(code, Some(1), "{}", conform.dump());
+}
+
+#[test]
+fn conform_passes_against_nncomp_plant_in_follow_clocking() {
+    let _one = exclusive();
+    let id = instance("follow");
+    let scratch = Scratch::new(&id);
+    let plant = plant(&scratch, &id, "follow");
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    assert_all_pass(code, &report, &conform, &plant);
+    assert_eq!(report["clocking"], "follow", "{report}");
+    assert_eq!(
+        check(&report, "idle_clock")["figures"]["clocking"],
+        "follow"
+    );
+}
+
+#[test]
+fn conform_passes_against_nncomp_plant_in_free_run() {
+    let _one = exclusive();
+    let id = instance("free");
+    let scratch = Scratch::new(&id);
+    let plant = plant(&scratch, &id, "free-run");
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    assert_all_pass(code, &report, &conform, &plant);
+    assert_eq!(report["clocking"], "free-run", "{report}");
+}
+
+/// Also: the last command the bridge received is the checker's final
+/// disabled command.
+#[test]
+fn conform_passes_against_the_python_bridge() {
+    let test = "conform_passes_against_the_python_bridge";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("py");
+    let scratch = Scratch::new(&id);
+    let mut bridge = bridge(&scratch, &id, &[]);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    assert_all_pass(code, &report, &conform, &bridge);
+    bridge.signal(libc::SIGTERM);
+    bridge.wait_for_code(0);
+    let counts = bridge.json();
+    assert_eq!(
+        u64_of(&counts, "last_sequence"),
+        report["final_command"]["sequence"]
+            .as_u64()
+            .expect("a sequence"),
+        "bridge {counts}, report {report}"
+    );
+    assert!(u64_of(&counts, "watchdog_trips") >= 3, "{counts}");
+}
+
+#[test]
+fn conform_fails_the_watchdog_check_against_a_bridge_without_watchdog() {
+    let test = "conform_fails_the_watchdog_check_against_a_bridge_without_watchdog";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("nowd");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "no-watchdog"]);
+    let (code, report, conform) = conform(&scratch, &id);
+    assert_fails(code, &report, "watchdog", &conform);
+    let detail = check(&report, "watchdog")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(detail.contains("never tripped"), "{detail}");
+}
+
+#[test]
+fn conform_fails_the_nan_check_against_a_bridge_that_applies_nan() {
+    let test = "conform_fails_the_nan_check_against_a_bridge_that_applies_nan";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("nan");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "apply-nan"]);
+    let (code, report, conform) = conform(&scratch, &id);
+    assert_fails(code, &report, "rejects_nan", &conform);
+    let detail = check(&report, "rejects_nan")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(detail.contains("COMMAND_REJECTED not set"), "{detail}");
+    assert!(detail.contains("non-finite"), "{detail}");
+    // +inf is still refused by this breakage.
+    assert_eq!(
+        check(&report, "rejects_inf")["passed"],
+        true,
+        "{}",
+        lines(&report)
+    );
+}
+
+/// Nothing is ever answered: the answers check fails, and so does every
+/// check after it, each saying it could not reach a known state.
+#[test]
+fn conform_fails_the_answers_check_against_a_bridge_that_never_answers() {
+    let test = "conform_fails_the_answers_check_against_a_bridge_that_never_answers";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("noecho");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "no-echo"]);
+    let (code, report, conform) = conform(&scratch, &id);
+    assert_fails(code, &report, "answers", &conform);
+    let detail = check(&report, "answers")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(detail.contains("not answered"), "{detail}");
+    for (name, passed) in &verdicts(&report)[5..] {
+        assert!(!passed, "{name} passed against a bridge that never answers");
+    }
+    assert_eq!(report["final_command"]["answered"], false, "{report}");
+}
+
+/// Without a plant side, the checker does not hang: the first state does
+/// not come, and every later check fails as not run.
+#[test]
+fn conform_without_a_plant_side_fails_every_check_that_needs_one() {
+    let _many = shared();
+    let id = instance("none");
+    let scratch = Scratch::new(&id);
+    let (code, report, conform) = conform(&scratch, &id);
+    assert_eq!(code, Some(1), "{}", conform.dump());
+    let v = verdicts(&report);
+    assert!(!v[0].1 && !v[1].1 && !v[2].1, "{}", lines(&report));
+    let first = check(&report, "first_state")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(first.contains("no valid joint state"), "{first}");
+    for c in &report["checks"].as_array().expect("checks")[3..] {
+        assert!(
+            c["detail"]
+                .as_str()
+                .is_some_and(|d| d.starts_with("not run:")),
+            "{c}"
+        );
+    }
+}
+
+#[test]
+fn conform_refuses_bad_arguments_with_status_2() {
+    let _many = shared();
+    let scratch = Scratch::new(&instance("args"));
+    for args in [
+        &["conform", "--instance", "a/b"][..],
+        &["conform", "--instance", "ok", "--torque", "60"],
+        &["conform", "--instance", "ok", "--watchdog-periods", "0"],
+        &["conform", "--instance", "ok", "--period-ms", "-1"],
+        &["conform"],
+    ] {
+        let mut p = Proc::spawn(&scratch, "conform", NNCOMP, args);
+        p.wait_for_code(2);
+    }
+}
