@@ -3,12 +3,16 @@
 //! Watchdog, measured [`TRIES`] times and judged on the median trip time
 //! (the machines are noisy VMs with stalls of tens of ms): after a priming
 //! command, silence. The first state with WATCHDOG_TRIPPED must come
-//! `watchdog_periods` periods after the priming command, within one period
-//! either way: its `stamp_ns` against the command's send time (both
-//! `CLOCK_MONOTONIC`). A free-run plant judges a command only at its next
-//! tick, and its watchdog only at ticks, so that "more than N periods" is
-//! usually tick N + 1: for it the time counts from the judging tick (the
-//! answering state's `stamp_ns`) and one more period is allowed. While tripped the
+//! `watchdog_periods` periods after the priming command was judged, within
+//! one period either way: its `stamp_ns` against the `stamp_ns` of the state
+//! answering the command (both `CLOCK_MONOTONIC`). The plant's watchdog
+//! counts from when it judged the command, and both states are stamped
+//! after the same integrate-and-publish, so this is the watchdog time as the
+//! plant ran it; the time from the command's send time, which adds the
+//! plant's answer latency (about 0.4 ms for a debug build of nncomp-plant),
+//! is reported too. A free-run plant judges its watchdog only at its ticks,
+//! so "more than N periods" is usually tick N + 1: one more period is
+//! allowed for it. While tripped the
 //! plant must apply the safe torque (its velocity must not grow), keep
 //! integrating at the sample period (a follow plant takes over the clock),
 //! and clear the flag with the next valid command, whose answer is checked.
@@ -30,12 +34,16 @@ pub(crate) const TRIES: usize = 3;
 /// tripped sample) before the check gives up.
 const MAX_DISCARDED: usize = 3;
 
+/// Attempts of the disabled-command check when the checker stalls past the
+/// watchdog time before it sends the disabled command.
+const DISABLED_ATTEMPTS: usize = 3;
+
 /// A free-run plant may run at half its rate while tripped (stalls) and
 /// still pass; the median over the tries is judged.
 const MIN_TICK_SHARE: f64 = 0.5;
 
-/// The accepted trip times `[low, high]`, ns: from the command's send time
-/// (follow), or from the tick that judged it (free-run).
+/// The accepted trip times `[low, high]` from the state answering the last
+/// command, ns.
 pub(crate) fn trip_window_ns(periods: u32, period_ns: u64, clocking: Clocking) -> (u64, u64) {
     let p = u64::from(periods);
     let extra = if clocking == Clocking::FreeRun { 2 } else { 1 };
@@ -99,11 +107,15 @@ pub(crate) fn check_trip(session: &mut Session) -> CheckResult {
 fn one_try(session: &mut Session) -> Result<Try, String> {
     let opts = session.opts.clone();
     let (primed, primed_answer) = session.prime()?;
-    let reference_ns = if session.clocking == Clocking::FreeRun {
-        primed_answer.state.stamp_ns
-    } else {
-        primed.send_ns
-    };
+    if !session.provably_first(&primed_answer, primed.sequence()) {
+        // The answer itself was overwritten (the checker fell behind): its
+        // stamp is no reference.
+        return Ok(Try {
+            discarded: true,
+            ..Try::none()
+        });
+    }
+    let reference_ns = primed_answer.state.stamp_ns;
     let k = primed.sequence();
     let timeout = 500_000_000u64.max(20 * opts.watchdog_ns());
     // The first tripped sample may have come with the answer already.
@@ -291,14 +303,17 @@ fn run_trip(session: &mut Session) -> Result<CheckResult, String> {
     } else {
         "not always cleared by the next valid command"
     };
-    let reference = if session.clocking == Clocking::FreeRun {
-        "the tick that judged the last command"
-    } else {
-        "the last command was sent"
-    };
+    let from_send: Vec<String> = tries
+        .iter()
+        .map(|t| {
+            t.from_send_ns
+                .map_or("none".into(), |n| format!("{:.2}", ms(n as f64)))
+        })
+        .collect();
     let detail = format!(
-        "tripped {} ms after {reference}{discarded_text} (median {fmt_med}; {window}); {:.0} % of the samples while tripped; {velocity}; {cleared}",
-        shown.join(", "),
+        "tripped {} ms after the state answering the last command{discarded_text} (median {fmt_med}; {window}; from its send time: {} ms); {:.0} % of the samples while tripped; {velocity}; {cleared}",
+                shown.join(", "),
+        from_send.join(", "),
         share * 100.0,
     );
     let result = if problems.is_empty() {
@@ -354,19 +369,39 @@ pub(crate) fn check_disabled(session: &mut Session) -> CheckResult {
 
 fn run_disabled(session: &mut Session) -> Result<CheckResult, String> {
     let opts = session.opts.clone();
-    session.prime()?;
-    let command = session.disabled();
-    let sent = session.send(command).map_err(|e| e.to_string())?;
-    let k = sent.sequence();
-    let Some(answer) = session.answer(&sent).map_err(|e| e.to_string())? else {
-        return Ok(CheckResult::fail(
-            DISABLED_COMMAND,
-            format!(
-                "disabled command {k} not answered within {} ms",
-                session.answer_timeout_ns() / 1_000_000
-            ),
-        ));
+    let mut attempts = 0;
+    let (sent, answer) = loop {
+        attempts += 1;
+        session.prime()?;
+        let command = session.disabled();
+        let sent = session.send(command).map_err(|e| e.to_string())?;
+        let k = sent.sequence();
+        let Some(answer) = session.answer(&sent).map_err(|e| e.to_string())? else {
+            return Ok(CheckResult::fail(
+                DISABLED_COMMAND,
+                format!(
+                    "disabled command {k} not answered within {} ms",
+                    session.answer_timeout_ns() / 1_000_000
+                ),
+            ));
+        };
+        // If the checker stalled past the watchdog time between the priming
+        // answer and the disabled command, the plant tripped before judging
+        // it, and a disabled command leaves the flag set (the contract): then
+        // this attempt says nothing, and it is made again.
+        let before = answer
+            .state
+            .sequence
+            .checked_sub(1)
+            .and_then(|p| session.with_sequence(p));
+        let tripped_before = before.is_none_or(|b| b.has(state_flags::WATCHDOG_TRIPPED));
+        if !(answer.has(state_flags::WATCHDOG_TRIPPED) && tripped_before)
+            || attempts == DISABLED_ATTEMPTS
+        {
+            break (sent, answer);
+        }
     };
+    let k = sent.sequence();
     let mut problems = Vec::new();
     if answer.state.last_command_sequence != k {
         problems.push(format!(
