@@ -2,7 +2,8 @@
 //! instance: it passes against `nncomp-plant` in follow and free-run
 //! clocking and against examples/python_bridge.py, and fails, naming the
 //! failing check, against each of the bridge's deliberately broken modes
-//! (`--break no-watchdog`, `apply-nan`, `no-echo`).
+//! (`--break no-watchdog`, `apply-nan`, `no-echo`) and against a service
+//! created with a setting below the contract's.
 //!
 //! The assertions are on the check names and pass/fail of the `--json`
 //! report; the only timing judged is the checker's own. The tests that
@@ -377,5 +378,50 @@ fn conform_refuses_bad_arguments_with_status_2() {
     ] {
         let mut p = Proc::spawn(&scratch, "conform", NNCOMP, args);
         p.wait_for_code(2);
+    }
+}
+
+/// A plant side that created `joint_state` with a setting below the
+/// contract's: `services` fails naming the setting, and the controller's
+/// ports cannot open, so every check after `plant_node` fails as not run.
+#[test]
+fn conform_names_the_setting_of_a_service_created_with_the_wrong_settings() {
+    use iceoryx2::prelude::*;
+    let _many = shared();
+    let id = instance("qos");
+    let scratch = Scratch::new(&id);
+    let node = NodeBuilder::new()
+        .name(&NodeName::new(&format!("nncomp-plant-{id}")).expect("a node name"))
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<nncomp::transport::Svc>()
+        .expect("a node");
+    let _service = node
+        .service_builder(&ServiceName::new(&format!("nncomp/{id}/joint_state")).expect("a name"))
+        .publish_subscribe::<nncomp::wire::JointState>()
+        .max_publishers(2)
+        .max_subscribers(16)
+        .subscriber_max_buffer_size(4)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .create()
+        .expect("the service");
+    let (code, report, conform) = conform(&scratch, &id);
+    assert_eq!(code, Some(1), "{}", conform.dump());
+    let services = check(&report, "services");
+    assert_eq!(services["passed"], false, "{}", lines(&report));
+    let detail = services["detail"].as_str().unwrap_or_default();
+    assert!(detail.contains("joint_state: history_size"), "{detail}");
+    assert_eq!(
+        check(&report, "plant_node")["passed"],
+        true,
+        "{}",
+        lines(&report)
+    );
+    for c in &report["checks"].as_array().expect("checks")[2..] {
+        let d = c["detail"].as_str().unwrap_or_default();
+        assert!(
+            d.contains("not run: the controller's ports could not be opened"),
+            "{c}"
+        );
     }
 }
