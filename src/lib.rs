@@ -11,6 +11,7 @@
 //!   experiment   one file = run + robot + plant + controller + trajectory, validated together
 //!   sim          the in-process sampled-data loop (plant and law, no transport)
 //!   launcher     `nncomp run`: the two daemons as child processes
+//!   conform      `nncomp conform`: checks any plant side against the contract
 //!   report       tables, CSV, figures
 //! ```
 //!
@@ -19,6 +20,7 @@
 //! kinematics. The shared crates are re-exported under their old paths
 //! (`nncomp::wire`, `nncomp::transport`, ...) for the tests and tools.
 
+pub mod conform;
 pub mod experiment;
 pub mod launcher;
 pub mod report;
