@@ -1,6 +1,8 @@
 //! `nncomp conform` against real plant sides, each test on its own
 //! instance: it passes against `nncomp-plant` in follow and free-run
-//! clocking and against examples/python_bridge.py, and fails, naming the
+//! clocking, against `nncomp-plant --bridge mock`, against
+//! examples/bridge_template.rs run as docs/BRIDGE.md says, and against
+//! examples/python_bridge.py, and fails, naming the
 //! failing check, against each of the bridge's deliberately broken modes
 //! (`--break no-watchdog`, `apply-nan`, `no-echo`) and against a service
 //! created with a setting below the contract's.
@@ -81,9 +83,16 @@ fn python_ready(test: &str) -> bool {
 
 /// Starts nncomp-plant on `id` with `--clock clock`, and waits until it runs.
 fn plant(scratch: &Scratch, id: &str, clock: &str) -> Proc {
+    plant_with(scratch, id, &["--clock", clock])
+}
+
+/// Starts nncomp-plant on `id` with `extra` arguments, and waits until it
+/// runs.
+fn plant_with(scratch: &Scratch, id: &str, extra: &[&str]) -> Proc {
     let mut command = Command::new(PLANT);
     command
-        .args(["--instance", id, "--clock", clock, "--json"])
+        .args(["--instance", id, "--json"])
+        .args(extra)
         .env("RUST_LOG", "info");
     let mut p = Proc::start(scratch, "nncomp-plant", &mut command);
     p.wait_for_log("that it runs", |l| l.contains("plant running"));
@@ -243,6 +252,46 @@ fn conform_passes_against_nncomp_plant_in_free_run() {
     let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
     assert_all_pass(code, &report, &conform, &plant);
     assert_eq!(report["clocking"], "free-run", "{report}");
+}
+
+#[test]
+fn conform_passes_against_the_mock_bridge() {
+    let _one = exclusive();
+    let id = instance("mock");
+    let scratch = Scratch::new(&id);
+    let mut plant = plant_with(&scratch, &id, &["--bridge", "mock"]);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    assert_all_pass(code, &report, &conform, &plant);
+    plant.signal(libc::SIGTERM);
+    plant.wait_for_code(0);
+    let p = plant.json();
+    assert_eq!(p["bridge"], "mock", "{p}");
+    assert!(u64_of(&p, "watchdog_trips") >= 3, "{p}");
+    assert!(u64_of(&p, "commands_rejected_nonfinite") >= 2, "{p}");
+}
+
+/// docs/BRIDGE.md, step 2: the template as shipped runs as a bridge and
+/// passes the checker (free-run, its default clocking for hardware).
+#[test]
+fn conform_passes_against_the_bridge_template_as_the_bridge_guide_runs_it() {
+    let _one = exclusive();
+    let id = instance("tpl");
+    let scratch = Scratch::new(&id);
+    // `cargo test` builds the examples next to the test binaries' folder.
+    let template = std::env::current_exe()
+        .ok()
+        .and_then(|exe| Some(exe.parent()?.parent()?.join("examples/bridge_template")))
+        .filter(|p| p.exists())
+        .expect("target/<profile>/examples/bridge_template (built by `cargo test`)");
+    let mut command = Command::new(template);
+    command.args(["--instance", &id]);
+    let mut bridge = Proc::start(&scratch, "bridge_template", &mut command);
+    bridge.wait_for_log("that it is ready", |l| l.contains("bridge_template: ready"));
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    assert_all_pass(code, &report, &conform, &bridge);
+    assert_eq!(report["clocking"], "free-run", "{report}");
+    bridge.signal(libc::SIGTERM);
+    bridge.wait_for_code(0);
 }
 
 /// Also: the last command the bridge received is the checker's final
