@@ -83,8 +83,8 @@ pub mod state_flags {
     /// The end effector touches the wall (the bridge's reading; the rigid
     /// simulator is always on it).
     pub const IN_CONTACT: u16 = 1 << 0;
-    /// No valid command arrived within the watchdog time; the safe torque is
-    /// applied.
+    /// No command was applied within the watchdog time (refused ones do not
+    /// feed it); the safe torque is applied until the next applied command.
     pub const WATCHDOG_TRIPPED: u16 = 1 << 1;
     /// The last command received was refused (non-finite, over the limit,
     /// stale or of another layout); the safe torque was applied instead.

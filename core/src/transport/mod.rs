@@ -248,6 +248,7 @@ pub struct PlantPorts {
     commands: Subscriber<Svc, TorqueCommand, ()>,
     state_ready: Notifier<Svc>,
     command_ready: Listener<Svc>,
+    _telemetry: PubSubService<Telemetry>,
     // Declared last, so dropped after the ports.
     node: Node<Svc>,
 }
@@ -268,9 +269,10 @@ impl PlantPorts {
             .subscriber_builder()
             .create()
             .map_err(setup(format!("subscriber on {}", names.torque_command)))?;
-        // Telemetry is the controller's; opening it here only makes sure the
-        // service exists with this contract's settings.
-        telemetry_service(&node, &names)?;
+        // Telemetry is the controller's; holding the service here makes sure
+        // it exists with this contract's settings for as long as the plant
+        // runs (a dropped handle would let iceoryx2 remove it at once).
+        let telemetry = telemetry_service(&node, &names)?;
         let state_ready = notifier(&node, &state_ready_name(instance))?;
         let command_ready = listener(&node, &command_ready_name(instance))?;
         Ok(Self {
@@ -278,6 +280,7 @@ impl PlantPorts {
             commands,
             state_ready,
             command_ready,
+            _telemetry: telemetry,
             node,
         })
     }
