@@ -156,6 +156,7 @@ fn numbers() -> Vec<(&'static str, u64)> {
             telemetry_flags::DEADLINE_MISSED.into(),
         ),
         ("NNCOMP_MAX_INSTANCE_LEN", n(wire::MAX_INSTANCE_LEN)),
+        ("NNCOMP_MAX_SEQUENCE_STEP", wire::MAX_SEQUENCE_STEP),
         ("NNCOMP_STATE_BUFFER", n(transport::STATE_BUFFER)),
         ("NNCOMP_COMMAND_BUFFER", n(transport::COMMAND_BUFFER)),
         ("NNCOMP_TELEMETRY_BUFFER", n(transport::TELEMETRY_BUFFER)),

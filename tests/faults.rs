@@ -497,6 +497,10 @@ fn a_restarted_controller_resumes_tracking() {
         })
     });
     let p = stop_plant(&mut k.plant);
+    // The plant paired with the new controller at its first command: it
+    // unpaired from the killed one (its node gone) and ignored nothing.
+    assert_eq!(u64_of(&p, "pairings"), 2, "{p}");
+    assert_eq!(u64_of(&p, "commands_foreign"), 0, "{p}");
     let seen = k.observer.finish();
 
     let frozen = k.frozen;

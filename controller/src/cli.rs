@@ -133,6 +133,8 @@ pub struct ControllerSummary {
     pub states_rejected_version: u64,
     /// States used that reported a transient fault of the plant's bridge.
     pub plant_bridge_faults: u64,
+    /// States ignored: from another publisher than the paired plant's.
+    pub states_foreign: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -238,6 +240,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         commands_refused: report.counters.commands_refused,
         states_rejected_version: report.counters.states_rejected_version,
         plant_bridge_faults: report.counters.plant_bridge_faults,
+        states_foreign: report.counters.states_foreign,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

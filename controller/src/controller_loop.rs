@@ -28,7 +28,7 @@ use nncomp_core::rt::deadline::{DeadlineCounts, DeadlineSchedule, Staleness, Wak
 use nncomp_core::rt::stats::{CycleHistograms, CycleTiming};
 use nncomp_core::settings::RunConfig;
 use nncomp_core::trajectory::SineTrajectory;
-use nncomp_core::transport::{ControllerPorts, TransportError};
+use nncomp_core::transport::{ControllerPorts, Origin, TransportError};
 use nncomp_core::wire::{
     command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
 };
@@ -122,6 +122,8 @@ pub struct ControllerCounters {
     pub commands_refused: u64,
     /// Cycles that a warm-up ran before (`controller.warm_up_us`).
     pub warm_ups: u64,
+    /// States from another publisher than the paired plant's (ignored).
+    pub states_foreign: u64,
     /// States used that carried `BRIDGE_ERROR` (a transient fault of the
     /// plant's bridge, answered with a safe-torque sample).
     pub plant_bridge_faults: u64,
@@ -204,6 +206,8 @@ pub struct ControllerLoop<C: Clock = MonotonicClock> {
     /// Accept any state as the next one (at start, and after the plant was
     /// lost): a restarted plant counts its states from 0 again.
     awaiting_first_state: bool,
+    /// The plant's publisher, once paired: states of others are ignored.
+    plant: Option<Origin>,
     command_sequence: u64,
     round_trip_seen: u64,
     last_log_ns: u64,
@@ -264,6 +268,7 @@ impl<C: Clock> ControllerLoop<C> {
             pending: None,
             last_state_sequence: None,
             awaiting_first_state: true,
+            plant: None,
             // Command sequences start at the monotonic clock, in ns, so that
             // a restarted controller continues above its predecessor and the
             // plant does not refuse its commands as stale (docs/CONTRACT.md).
@@ -409,11 +414,16 @@ impl<C: Clock> ControllerLoop<C> {
     /// Drains the subscriber; the newest valid state newer than the last one
     /// used, if any. Faulted states end the run.
     fn newest_state(&mut self) -> Result<Option<JointState>, ControllerError> {
-        let mut newest: Option<JointState> = None;
-        while let Some(state) = self.ports.receive()? {
+        let mut newest: Option<(JointState, Origin)> = None;
+        while let Some((state, origin)) = self.ports.receive_with_origin()? {
             self.counters.states_received += 1;
             if state.check().is_err() {
                 self.counters.states_rejected_version += 1;
+                continue;
+            }
+            if self.plant.is_some_and(|plant| plant != origin) {
+                // Another publisher on the joint states: not our plant.
+                self.counters.states_foreign += 1;
                 continue;
             }
             if state.flags & nncomp_core::wire::state_flags::FAULT != 0 {
@@ -425,11 +435,15 @@ impl<C: Clock> ControllerLoop<C> {
                 || self
                     .last_state_sequence
                     .is_none_or(|last| state.sequence > last);
-            if fresh && newest.is_none_or(|n| state.sequence > n.sequence) {
-                newest = Some(state);
+            if fresh && newest.is_none_or(|(n, _)| state.sequence > n.sequence) {
+                newest = Some((state, origin));
             }
         }
-        Ok(newest)
+        Ok(newest.map(|(state, origin)| {
+            // The first state used pairs the controller with its plant.
+            self.plant.get_or_insert(origin);
+            state
+        }))
     }
 
     fn run_realtime(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
@@ -521,6 +535,8 @@ impl<C: Clock> ControllerLoop<C> {
         }
         tracing::warn!(reason = %why, "plant lost ({process}): safe torque commanded, waiting for it");
         self.awaiting_first_state = true;
+        // A returning (or new) plant pairs afresh.
+        self.plant = None;
         self.last_state_sequence = None;
         loop {
             let since = self.clock.now_ns();

@@ -19,6 +19,15 @@ pub const LAYOUT_VERSION: u16 = 1;
 /// Prefix of every service name: `nncomp/<instance>/<service>`.
 pub const SERVICE_PREFIX: &str = "nncomp";
 
+/// Largest step of `TorqueCommand::sequence` over the last command applied
+/// that a plant accepts from its paired controller (about 17 minutes of
+/// commands at 1 kHz, lost or not). A bigger jump is refused, so that one
+/// command cannot move the staleness reference out of reach (a sequence of
+/// 2^64 - 1 would lock every later command out as stale). The first
+/// command of a pairing may be at most this far above `CLOCK_MONOTONIC` in
+/// ns, the start the contract gives controllers.
+pub const MAX_SEQUENCE_STEP: u64 = 1 << 20;
+
 /// Last segment of the event service the controller notifies after each
 /// command: `nncomp/<instance>/command_ready`.
 pub const COMMAND_READY_EVENT: &str = "command_ready";

@@ -35,9 +35,10 @@ use serde::Serialize;
 
 use nncomp_core::rt::clock::{monotonic_ns, poll_until, Clock, MonotonicClock, SPIN_NS};
 use nncomp_core::rt::deadline::next_deadline_after;
-use nncomp_core::transport::{PlantPorts, TransportError};
+use nncomp_core::transport::{Origin, PlantPorts, TransportError};
 use nncomp_core::wire::{
     command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
+    MAX_SEQUENCE_STEP,
 };
 
 use crate::bridge::{Bridge, BridgeError, Fault, Measured, MAX_TRANSIENT_IN_ROW};
@@ -73,6 +74,13 @@ pub struct PlantCounters {
     pub commands_rejected_stale: u64,
     /// Refused: wrong magic or layout version.
     pub commands_rejected_version: u64,
+    /// Refused: sequence too far ahead (`wire::MAX_SEQUENCE_STEP`).
+    pub commands_rejected_sequence: u64,
+    /// Ignored: sent by another publisher than the paired controller's
+    /// (not counted in `commands_received`).
+    pub commands_foreign: u64,
+    /// Times a controller was paired with.
+    pub pairings: u64,
     /// Commands without the ENABLE flag (the safe torque was applied).
     pub commands_disabled: u64,
     /// Times the watchdog tripped.
@@ -108,21 +116,60 @@ pub enum Verdict {
     RejectVersion,
     /// Sequence not newer than the last applied.
     RejectStale,
+    /// Sequence too far ahead of the last applied ([`MAX_SEQUENCE_STEP`]).
+    RejectSequence,
     /// NaN or infinite torque.
     RejectNonFinite,
     /// Over the limit.
     RejectLimit,
 }
 
-/// Validates `cmd` against the last applied sequence and the limits. The
-/// layout is checked first, since nothing else in a foreign layout can be
+/// The sequences a command may carry: `above < sequence <= at_most`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SequenceWindow {
+    /// The staleness reference: the last applied (or disabled) sequence.
+    pub above: u64,
+    /// The largest sequence accepted.
+    pub at_most: u64,
+}
+
+impl SequenceWindow {
+    /// The window of a paired controller whose last applied command was
+    /// `last_applied`.
+    pub fn paired(last_applied: u64) -> Self {
+        Self {
+            above: last_applied,
+            at_most: last_applied.saturating_add(MAX_SEQUENCE_STEP),
+        }
+    }
+
+    /// The window of a command that may start a pairing at `now_ns`
+    /// (`CLOCK_MONOTONIC`), when the sender's last applied was `last_applied`
+    /// (0 for a sender not seen before).
+    pub fn unpaired(last_applied: u64, now_ns: u64) -> Self {
+        Self {
+            above: last_applied,
+            at_most: now_ns.max(last_applied).saturating_add(MAX_SEQUENCE_STEP),
+        }
+    }
+}
+
+/// Validates `cmd` against the sequence window and the limits. The layout
+/// is checked first, since nothing else in a foreign layout can be
 /// trusted; then the sequence; then the values.
-pub fn validate(cmd: &TorqueCommand, last_applied: u64, settings: &RuntimeSettings) -> Verdict {
+pub fn validate(
+    cmd: &TorqueCommand,
+    window: SequenceWindow,
+    settings: &RuntimeSettings,
+) -> Verdict {
     if cmd.check().is_err() {
         return Verdict::RejectVersion;
     }
-    if cmd.sequence <= last_applied {
+    if cmd.sequence <= window.above {
         return Verdict::RejectStale;
+    }
+    if cmd.sequence > window.at_most {
+        return Verdict::RejectSequence;
     }
     if cmd.flags & command_flags::ENABLE == 0 {
         return Verdict::Disabled;
@@ -194,6 +241,17 @@ pub struct PlantRuntime<B: Bridge> {
     safe_requested: bool,
     /// Transient faults in a row.
     transient_in_row: u32,
+    /// The sender whose sequences `last_applied` and `last_processed`
+    /// count, and whether the plant is paired with it.
+    owner: Option<Origin>,
+    paired: bool,
+    /// Monotonic time of the owner's last command, of any verdict.
+    last_owner_command_ns: u64,
+    /// Earliest time of the next liveness check of a silent owner.
+    next_liveness_check_ns: u64,
+    /// Foreign commands not yet reported, and when the last report was.
+    foreign_unreported: u64,
+    last_foreign_report_ns: u64,
     /// The next sample must use the safe torque (a read failed in free-run).
     safe_next: bool,
 }
@@ -238,6 +296,12 @@ impl<B: Bridge> PlantRuntime<B> {
             safe_requested: false,
             transient_in_row: 0,
             safe_next: false,
+            owner: None,
+            paired: false,
+            last_owner_command_ns: 0,
+            next_liveness_check_ns: 0,
+            foreign_unreported: 0,
+            last_foreign_report_ns: 0,
         })
     }
 
@@ -291,10 +355,12 @@ impl<B: Bridge> PlantRuntime<B> {
         let mut last_publish_ns = clock.now_ns();
         let mut next_own_tick_ns = 0;
         while !stop.load(Ordering::Relaxed) {
-            if let Some(cmd) = self.ports.receive()? {
-                let torque = self.judge(&cmd, clock.now_ns());
-                self.sample(torque)?;
-                last_publish_ns = clock.now_ns();
+            if let Some((cmd, origin)) = self.ports.receive_with_origin()? {
+                // A foreign command is not answered and takes no sample.
+                if let Some(torque) = self.judge(&cmd, origin, clock.now_ns()) {
+                    self.sample(torque)?;
+                    last_publish_ns = clock.now_ns();
+                }
                 continue;
             }
             let now = clock.now_ns();
@@ -366,8 +432,10 @@ impl<B: Bridge> PlantRuntime<B> {
         while !stop.load(Ordering::Relaxed) {
             clock.sleep_until_ns(deadline);
             let now = clock.now_ns();
-            while let Some(cmd) = self.ports.receive()? {
-                self.held = self.judge(&cmd, now);
+            while let Some((cmd, origin)) = self.ports.receive_with_origin()? {
+                if let Some(torque) = self.judge(&cmd, origin, now) {
+                    self.held = torque;
+                }
             }
             if self.watchdog_expired(now) && !self.watchdog_tripped {
                 self.trip_watchdog();
@@ -395,14 +463,94 @@ impl<B: Bridge> PlantRuntime<B> {
         );
     }
 
-    /// Validates and counts one command; returns the torque to apply.
-    fn judge(&mut self, cmd: &TorqueCommand, now_ns: u64) -> Torque {
+    /// Sample periods of silence after which the paired controller's node
+    /// is checked for liveness when another publisher sends.
+    fn silent_ns(&self) -> u64 {
+        u64::from(self.settings.watchdog_periods.max(3)) * self.settings.period_ns
+    }
+
+    /// A command from another publisher than the paired one: unpairs if the
+    /// paired controller has been silent and its node is gone (checked at
+    /// most once a period; it reads the node list), so that a restarted
+    /// controller takes over.
+    fn paired_controller_gone(&mut self, now_ns: u64) -> bool {
+        let silent = now_ns.saturating_sub(self.last_owner_command_ns) > self.silent_ns();
+        if !silent || now_ns < self.next_liveness_check_ns {
+            return false;
+        }
+        self.next_liveness_check_ns = now_ns + self.settings.period_ns;
+        let Some(owner) = self.owner else {
+            return true;
+        };
+        if self.ports.origin_alive(&owner) {
+            return false;
+        }
+        self.paired = false;
+        tracing::warn!(
+            last_command_sequence = self.last_processed,
+            "the paired controller's node is gone: unpaired, the next controller may pair"
+        );
+        true
+    }
+
+    /// Counts a foreign command; warns at most once a second with the count.
+    fn note_foreign(&mut self, now_ns: u64) {
+        self.counters.commands_foreign += 1;
+        self.foreign_unreported += 1;
+        if now_ns.saturating_sub(self.last_foreign_report_ns) >= 1_000_000_000 {
+            tracing::warn!(
+                commands = self.foreign_unreported,
+                total = self.counters.commands_foreign,
+                "ignored commands from a publisher other than the paired controller"
+            );
+            self.foreign_unreported = 0;
+            self.last_foreign_report_ns = now_ns;
+        }
+    }
+
+    /// Pairing, then validation and counting of one command; the torque to
+    /// apply, or `None` for a foreign command (ignored: not answered, no
+    /// sample).
+    fn judge(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Option<Torque> {
+        if self.paired && self.owner != Some(origin) && !self.paired_controller_gone(now_ns) {
+            self.note_foreign(now_ns);
+            return None;
+        }
+        Some(self.judge_own(cmd, origin, now_ns))
+    }
+
+    /// Validates and counts a command of the paired controller (or of any
+    /// sender while unpaired); returns the torque to apply.
+    fn judge_own(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Torque {
         self.counters.commands_received += 1;
-        let verdict = validate(cmd, self.last_applied, &self.settings);
+        if !self.paired && self.owner != Some(origin) && cmd.check().is_ok() {
+            // Another sender's sequences: its own staleness reference and
+            // answers, starting afresh.
+            self.owner = Some(origin);
+            self.last_applied = 0;
+            self.last_processed = 0;
+        }
+        if self.owner == Some(origin) {
+            self.last_owner_command_ns = now_ns;
+        }
+        let window = if self.paired {
+            SequenceWindow::paired(self.last_applied)
+        } else {
+            SequenceWindow::unpaired(self.last_applied, now_ns)
+        };
+        let verdict = validate(cmd, window, &self.settings);
         self.flags &= !(state_flags::COMMAND_REJECTED | state_flags::TORQUE_SATURATED);
         let c = &mut self.counters;
         match verdict {
             Verdict::Apply { torque_nm, clipped } => {
+                if !self.paired {
+                    self.paired = true;
+                    c.pairings += 1;
+                    tracing::info!(
+                        command_sequence = cmd.sequence,
+                        "paired with a controller: commands of other publishers are ignored"
+                    );
+                }
                 c.commands_applied += 1;
                 if clipped {
                     c.commands_clipped += 1;
@@ -428,10 +576,13 @@ impl<B: Bridge> PlantRuntime<B> {
                 self.last_processed = self.last_processed.max(cmd.sequence);
                 self.last_command_ns = now_ns;
                 self.safe_requested = true;
+                // The controller signs off: the next one may pair.
+                self.paired = false;
                 return Torque::Safe;
             }
             Verdict::RejectVersion => c.commands_rejected_version += 1,
             Verdict::RejectStale => c.commands_rejected_stale += 1,
+            Verdict::RejectSequence => c.commands_rejected_sequence += 1,
             Verdict::RejectNonFinite => c.commands_rejected_nonfinite += 1,
             Verdict::RejectLimit => c.commands_rejected_limit += 1,
         }
@@ -619,41 +770,97 @@ mod tests {
     fn each_kind_of_bad_command_gets_its_own_verdict() {
         let s = settings(OverLimit::Reject);
         assert_eq!(
-            validate(&command(5, [1.0, -2.0]), 4, &s),
+            validate(&command(5, [1.0, -2.0]), SequenceWindow::paired(4), &s),
             Verdict::Apply {
                 torque_nm: [1.0, -2.0],
                 clipped: false
             }
         );
         assert_eq!(
-            validate(&command(4, [1.0, 2.0]), 4, &s),
+            validate(&command(4, [1.0, 2.0]), SequenceWindow::paired(4), &s),
             Verdict::RejectStale
         );
         assert_eq!(
-            validate(&command(5, [f64::NAN, 0.0]), 4, &s),
+            validate(&command(5, [f64::NAN, 0.0]), SequenceWindow::paired(4), &s),
             Verdict::RejectNonFinite
         );
         assert_eq!(
-            validate(&command(5, [0.0, f64::INFINITY]), 4, &s),
+            validate(
+                &command(5, [0.0, f64::INFINITY]),
+                SequenceWindow::paired(4),
+                &s
+            ),
             Verdict::RejectNonFinite
         );
         assert_eq!(
-            validate(&command(5, [0.0, 50.1]), 4, &s),
+            validate(&command(5, [0.0, 50.1]), SequenceWindow::paired(4), &s),
             Verdict::RejectLimit
         );
         let mut foreign = command(5, [0.0, 0.0]);
         foreign.layout_version = LAYOUT_VERSION + 1;
-        assert_eq!(validate(&foreign, 4, &s), Verdict::RejectVersion);
+        assert_eq!(
+            validate(&foreign, SequenceWindow::paired(4), &s),
+            Verdict::RejectVersion
+        );
         let mut off = command(5, [9.0, 9.0]);
         off.flags = 0;
-        assert_eq!(validate(&off, 4, &s), Verdict::Disabled);
+        assert_eq!(
+            validate(&off, SequenceWindow::paired(4), &s),
+            Verdict::Disabled
+        );
+    }
+
+    /// Regression: a command with sequence 2^64 - 1 was applied and made
+    /// every later command stale until the plant restarted.
+    #[test]
+    fn a_sequence_far_ahead_is_refused_not_taken_as_the_new_base() {
+        let s = settings(OverLimit::Reject);
+        let window = SequenceWindow::paired(1_000);
+        assert_eq!(
+            validate(&command(u64::MAX, [0.0; 2]), window, &s),
+            Verdict::RejectSequence
+        );
+        assert_eq!(
+            validate(
+                &command(1_000 + MAX_SEQUENCE_STEP + 1, [0.0; 2]),
+                window,
+                &s
+            ),
+            Verdict::RejectSequence
+        );
+        assert!(matches!(
+            validate(&command(1_000 + MAX_SEQUENCE_STEP, [0.0; 2]), window, &s),
+            Verdict::Apply { .. }
+        ));
+        // A NaN command far ahead is refused for its sequence, so it cannot
+        // move `last_command_sequence` either.
+        assert_eq!(
+            validate(&command(u64::MAX, [f64::NAN, 0.0]), window, &s),
+            Verdict::RejectSequence
+        );
+        // The first command of a pairing: at most MAX_SEQUENCE_STEP above
+        // the clock (controllers start at CLOCK_MONOTONIC ns), or any small
+        // start such as 1.
+        let fresh = SequenceWindow::unpaired(0, 5_000_000_000);
+        assert_eq!(
+            validate(&command(u64::MAX, [0.0; 2]), fresh, &s),
+            Verdict::RejectSequence
+        );
+        assert!(matches!(
+            validate(&command(1, [0.0; 2]), fresh, &s),
+            Verdict::Apply { .. }
+        ));
+        assert!(matches!(
+            validate(&command(5_000_000_001, [0.0; 2]), fresh, &s),
+            Verdict::Apply { .. }
+        ));
     }
 
     #[test]
     fn clipping_keeps_the_sign_and_flags_it() {
         let s = settings(OverLimit::Clip);
         assert_eq!(
-            validate(&command(1, [-80.0, 10.0]), 0, &s),
+            validate(&command(1, [-80.0, 10.0]), SequenceWindow::paired(0), &s),
             Verdict::Apply {
                 torque_nm: [-50.0, 10.0],
                 clipped: true

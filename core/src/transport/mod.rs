@@ -19,6 +19,7 @@
 
 use std::time::Duration;
 
+use iceoryx2::identifiers::{UniqueNodeId, UniquePublisherId};
 use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -26,6 +27,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::header::payload_header::PayloadHeader;
 
 use crate::wire::{self, JointState, ServiceNames, Telemetry, TorqueCommand};
 
@@ -242,6 +244,46 @@ fn wait_event(listener: &Listener<Svc>, timeout: Duration) -> Result<bool, Trans
     }
 }
 
+/// Who sent a sample: the iceoryx2 publisher and the node that owns it, as
+/// every sample's header carries them. The plant pairs with one
+/// controller's publisher, the controller with one plant's
+/// (docs/CONTRACT.md, "Pairing").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Origin {
+    publisher: UniquePublisherId,
+    node: UniqueNodeId,
+}
+
+impl Origin {
+    fn of<T: core::fmt::Debug + ZeroCopySend>(
+        sample: &iceoryx2::sample::Sample<Svc, T, ()>,
+    ) -> Self {
+        Self {
+            publisher: sample.origin(),
+            node: sample.header().node_id(),
+        }
+    }
+}
+
+/// Whether the node of `origin` is alive (by iceoryx2's node list and
+/// file-lock liveness); a node no longer listed is gone. Not real-time
+/// safe: it reads the file system. Dead nodes found on the way are cleaned
+/// up.
+fn origin_alive(own: &Node<Svc>, origin: &Origin) -> bool {
+    let mut alive = false;
+    let _ = Node::<Svc>::list(own.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if *view.id() == origin.node {
+                alive = true;
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    own.try_cleanup_dead_nodes();
+    alive
+}
+
 /// The plant's side: publishes joint states, receives commands.
 pub struct PlantPorts {
     state: Publisher<Svc, JointState, ()>,
@@ -296,11 +338,23 @@ impl PlantPorts {
 
     /// The next received command, oldest first, if any.
     pub fn receive(&self) -> Result<Option<TorqueCommand>, TransportError> {
+        Ok(self.receive_with_origin()?.map(|(command, _)| command))
+    }
+
+    /// The next received command with its sender, oldest first, if any.
+    pub fn receive_with_origin(&self) -> Result<Option<(TorqueCommand, Origin)>, TransportError> {
         Ok(self
             .commands
             .receive()
             .map_err(TransportError::Receive)?
-            .map(|sample| *sample))
+            .map(|sample| (*sample, Origin::of(&sample))))
+    }
+
+    /// Whether the node that sent as `origin` is still alive. Not real-time
+    /// safe (reads the node list): the runtime asks only while its paired
+    /// controller is silent.
+    pub fn origin_alive(&self, origin: &Origin) -> bool {
+        origin_alive(&self.node, origin)
     }
 
     /// Waits up to `timeout` for a controller's wake-up (zero: only drains).
@@ -373,11 +427,16 @@ impl ControllerPorts {
 
     /// The next received joint state, oldest first, if any.
     pub fn receive(&self) -> Result<Option<JointState>, TransportError> {
+        Ok(self.receive_with_origin()?.map(|(state, _)| state))
+    }
+
+    /// The next received joint state with its sender, oldest first, if any.
+    pub fn receive_with_origin(&self) -> Result<Option<(JointState, Origin)>, TransportError> {
         Ok(self
             .states
             .receive()
             .map_err(TransportError::Receive)?
-            .map(|sample| *sample))
+            .map(|sample| (*sample, Origin::of(&sample))))
     }
 
     /// Publishes a command and wakes a waiting plant.
