@@ -5,10 +5,16 @@
 //!   controller carries on (every command is still answered);
 //! - a fatal fault, or a non-finite reading, makes the plant publish its
 //!   last good state with FAULT and exit 1; the controller stops with
-//!   exit 1, naming the fault.
+//!   exit 1, naming the fault;
+//! - a measurement 1 cm off the wall is not used by the controller: it is
+//!   counted, the safe torque commanded, and 50 in a row stop the
+//!   controller with status 1, naming the check and the value.
 
 mod support;
 
+use nalgebra::Vector1;
+use nncomp::model::five_bar::FiveBarKinematics;
+use nncomp::model::ConstraintKinematics;
 use serde_json::Value;
 use support::{instance, shared, u64_of, Proc, Scratch, CONTROLLER, PLANT};
 
@@ -61,7 +67,10 @@ fn lockstep_controller(scratch: &Scratch, name: &str, config: &str) -> Proc {
 /// (the law is tuned for the wall, which the mock lacks, and its torque
 /// grows past the limit), plus `extra` under `[plant.mock]`.
 fn mock_config(extra: &str) -> String {
-    format!("[plant]\nbridge = \"mock\"\nover_limit = \"clip\"\n[plant.mock]\n{extra}")
+    // The mock has no wall: the controller's check of the constraint is off.
+    format!(
+        "[controller]\nmax_constraint_error_m = 0.0\n[plant]\nbridge = \"mock\"\nover_limit = \"clip\"\n[plant.mock]\n{extra}"
+    )
 }
 
 fn stop_and_summary(plant: &mut Proc) -> Value {
@@ -150,4 +159,47 @@ fn a_non_finite_reading_is_never_published_and_stops_both() {
         "nan_at_sample = 100\n",
         "the bridge read a non-finite state",
     );
+}
+
+#[test]
+fn states_off_the_wall_are_rejected_and_fifty_in_a_row_stop_the_controller() {
+    let _ipc = shared();
+    let name = instance("offwall");
+    let scratch = Scratch::new(&name);
+    // The mock held at the five-bar's start on a wall 1 cm further out:
+    // every reading is 1 cm off the real wall.
+    let shifted = FiveBarKinematics {
+        wall_x_m: FiveBarKinematics::PAPER.wall_x_m + 0.01,
+        ..FiveBarKinematics::PAPER
+    };
+    let q = shifted
+        .inverse_kinematics_on_constraint(&Vector1::new(0.35))
+        .expect("reachable");
+    let off = FiveBarKinematics::PAPER.constraint(&q)[0];
+    assert!((off - 0.01).abs() < 1e-9, "{off}");
+    let config = scratch.write(
+        "mock.toml",
+        &format!(
+            "[plant]\nbridge = \"mock\"\n[plant.mock]\ninitial_q_rad = [{}, {}]\n",
+            q[0], q[1]
+        ),
+    );
+    let mut plant = mock_plant(&scratch, &name, &config);
+    let mut controller = lockstep_controller(&scratch, &name, &config);
+    controller.wait_for_code(1);
+    let c = controller.json();
+    assert_eq!(u64_of(&c, "states_rejected_implausible"), 50, "{c}");
+    let error = c["error"].as_str().unwrap_or_default();
+    assert!(
+        error.contains("50 implausible joint states in a row")
+            && error.contains("0.0100 m off the wall")
+            && error.contains("controller.max_constraint_error_m = 0.001"),
+        "{}",
+        controller.dump()
+    );
+    // Each rejected state was answered with the safe torque, and nothing
+    // the law computed reached the plant.
+    let p = stop_and_summary(&mut plant);
+    assert_eq!(u64_of(&p, "commands_applied"), 0, "{p}");
+    assert!(u64_of(&p, "commands_disabled") >= 50, "{p}");
 }

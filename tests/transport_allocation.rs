@@ -134,6 +134,10 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
     let controller_ports = ControllerPorts::open(instance).expect("controller ports");
     let mut settings =
         ControllerSettings::from_config(&config.controller, &config.run, mode, 0.0, true);
+    if matches!(side, Side::MockDroppingReads) {
+        // The mock has no wall.
+        settings.plausibility.max_constraint_error_m = 0.0;
+    }
     settings.cycles = 2300;
     if warm_up {
         settings.warm_up_ns = 50_000;

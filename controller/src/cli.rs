@@ -135,6 +135,9 @@ pub struct ControllerSummary {
     pub plant_bridge_faults: u64,
     /// States ignored: from another publisher than the paired plant's.
     pub states_foreign: u64,
+    /// States not used for being implausible (off the wall, too fast, back
+    /// in time).
+    pub states_rejected_implausible: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -241,6 +244,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         states_rejected_version: report.counters.states_rejected_version,
         plant_bridge_faults: report.counters.plant_bridge_faults,
         states_foreign: report.counters.states_foreign,
+        states_rejected_implausible: report.counters.states_rejected_implausible,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

@@ -238,6 +238,12 @@ where
         }
     }
 
+    /// `max |Phi(q)|`: how far `q` is off the constraint, m (the exact
+    /// kinematics, eqs. 2-3).
+    pub fn constraint_error_m(&self, q: &SVector<f64, N>) -> f64 {
+        self.kinematics.constraint(q).amax()
+    }
+
     /// Whether the law runs with the NN compensator.
     pub fn has_nn(&self) -> bool {
         self.nn.is_some()

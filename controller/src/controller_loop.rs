@@ -35,6 +35,7 @@ use nncomp_core::wire::{
 
 use crate::build::FiveBarLaw;
 use crate::control_law::{ControlFault, Measurement};
+use crate::plausibility::{Implausible, Plausibility};
 use crate::settings::{ControllerConfig, Mode, OnPlantLost, OnPlantReturn};
 use crate::tracking::{Run, Tracker};
 
@@ -67,6 +68,10 @@ pub struct ControllerSettings {
     pub on_plant_lost: OnPlantLost,
     /// What a returning plant gets.
     pub on_plant_return: OnPlantReturn,
+    /// Bounds of the measurement checks.
+    pub plausibility: Plausibility,
+    /// Implausible states in a row that stop the run.
+    pub implausible_states_to_fault: u32,
 }
 
 impl ControllerSettings {
@@ -97,6 +102,8 @@ impl ControllerSettings {
             record,
             on_plant_lost: c.on_plant_lost,
             on_plant_return: c.on_plant_return,
+            plausibility: c.plausibility(),
+            implausible_states_to_fault: c.implausible_states_to_fault,
         }
     }
 }
@@ -124,6 +131,9 @@ pub struct ControllerCounters {
     pub warm_ups: u64,
     /// States from another publisher than the paired plant's (ignored).
     pub states_foreign: u64,
+    /// States not used: off the wall, too fast, or back in time (a
+    /// disabled command, the safe torque, went out instead).
+    pub states_rejected_implausible: u64,
     /// States used that carried `BRIDGE_ERROR` (a transient fault of the
     /// plant's bridge, answered with a safe-torque sample).
     pub plant_bridge_faults: u64,
@@ -141,6 +151,14 @@ pub enum ControllerError {
     /// No answer from the plant.
     #[error("plant lost: {0}")]
     PlantLost(String),
+    /// Too many implausible states in a row.
+    #[error("{count} implausible joint states in a row; the last: {why}")]
+    Implausible {
+        /// How many in a row.
+        count: u32,
+        /// What was wrong with the last one.
+        why: Implausible,
+    },
     /// The plant reported a fault.
     #[error("the plant reports a fault (state {sequence})")]
     PlantFault {
@@ -208,6 +226,9 @@ pub struct ControllerLoop<C: Clock = MonotonicClock> {
     awaiting_first_state: bool,
     /// The plant's publisher, once paired: states of others are ignored.
     plant: Option<Origin>,
+    /// Implausible states in a row, and the time of the last state used.
+    implausible_in_row: u32,
+    last_used_time_s: Option<f64>,
     command_sequence: u64,
     round_trip_seen: u64,
     last_log_ns: u64,
@@ -269,6 +290,8 @@ impl<C: Clock> ControllerLoop<C> {
             last_state_sequence: None,
             awaiting_first_state: true,
             plant: None,
+            implausible_in_row: 0,
+            last_used_time_s: None,
             // Command sequences start at the monotonic clock, in ns, so that
             // a restarted controller continues above its predecessor and the
             // plant does not refuse its commands as stale (docs/CONTRACT.md).
@@ -654,6 +677,17 @@ impl<C: Clock> ControllerLoop<C> {
             // The plant's bridge had a transient fault before this state.
             self.counters.plant_bridge_faults += 1;
         }
+        let q = Vector2::new(state.q_rad[0], state.q_rad[1]);
+        if let Some(why) = self.settings.plausibility.check(
+            self.law.constraint_error_m(&q),
+            state.dq_rad_s,
+            state.time_s,
+            self.last_used_time_s,
+        ) {
+            return self.reject_implausible(why);
+        }
+        self.implausible_in_row = 0;
+        self.last_used_time_s = Some(state.time_s);
         let age = read_ns.saturating_sub(state.stamp_ns);
         let round_trip = (state.last_command_sequence > self.round_trip_seen)
             .then(|| self.sent.stamp_of(state.last_command_sequence))
@@ -664,7 +698,7 @@ impl<C: Clock> ControllerLoop<C> {
         }
         let meas = Measurement {
             t_s: state.time_s,
-            q: Vector2::new(state.q_rad[0], state.q_rad[1]),
+            q,
             dq: Vector2::new(state.dq_rad_s[0], state.dq_rad_s[1]),
             lambda: nalgebra::Vector1::new(state.contact_force_n),
         };
@@ -799,6 +833,24 @@ impl<C: Clock> ControllerLoop<C> {
     }
 
     /// Publishes one command without ENABLE: the plant applies its safe torque.
+    /// A state that is not plausible is not used: the cycle commands the
+    /// safe torque instead (a disabled command, which the plant answers so
+    /// that a lockstep run goes on), counts it, and stops the run after
+    /// `implausible_states_to_fault` in a row. Allocation-free.
+    fn reject_implausible(&mut self, why: Implausible) -> Result<(), ControllerError> {
+        self.counters.states_rejected_implausible += 1;
+        self.implausible_in_row += 1;
+        if self.implausible_in_row >= self.settings.implausible_states_to_fault {
+            return Err(ControllerError::Implausible {
+                count: self.implausible_in_row,
+                why,
+            });
+        }
+        self.command_safe();
+        self.counters.cycles += 1;
+        Ok(())
+    }
+
     fn command_safe(&mut self) {
         self.command_sequence += 1;
         let command = TorqueCommand {

@@ -13,6 +13,7 @@ use nncomp_core::settings::{
 
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{NnInput, NnWiring, MAX_TAPS};
+use crate::plausibility::Plausibility;
 
 /// What the controller does when the plant is lost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -95,6 +96,16 @@ pub struct ControllerConfig {
     /// ... or when `|det [J; P]|` falls below this (near a singularity),
     /// m^2. Default 0.02 (the paper's workspace stays above 0.2). Range >= 0.
     pub min_jacobian_det: f64,
+    /// A state whose position is off the wall by more than this is not
+    /// used, m (`|Phi(q)|`). Default 0.001; 0 turns the check off (a bridge
+    /// without a wall, such as the mock). Range [0, 1].
+    pub max_constraint_error_m: f64,
+    /// A state with a joint faster than this is not used, rad/s. Default 20
+    /// (the paper's motion stays below 2); 0 turns the check off. Range >= 0.
+    pub max_joint_velocity_rad_s: f64,
+    /// Implausible states in a row after which the controller stops (safe
+    /// torque, exit 1). Default 50. Range [1, 100000].
+    pub implausible_states_to_fault: u32,
     /// Real-time set-up of the controller process.
     pub realtime: RealtimeConfig,
 }
@@ -117,6 +128,9 @@ impl Default for ControllerConfig {
             on_plant_return: OnPlantReturn::Reset,
             max_position_error_m: 0.5,
             min_jacobian_det: 0.02,
+            max_constraint_error_m: 0.001,
+            max_joint_velocity_rad_s: 20.0,
+            implausible_states_to_fault: 50,
             realtime: RealtimeConfig::default(),
         }
     }
@@ -201,11 +215,37 @@ impl NnConfig {
 }
 
 impl ControllerConfig {
+    /// The bounds of the measurement checks.
+    pub fn plausibility(&self) -> Plausibility {
+        Plausibility {
+            max_constraint_error_m: self.max_constraint_error_m,
+            max_joint_velocity_rad_s: self.max_joint_velocity_rad_s,
+        }
+    }
+
     /// Checks every range of `[controller]` against `run`; the first
     /// violation is returned with its key.
     pub fn validate(&self, run: &RunConfig) -> Result<(), ConfigError> {
         let c = self;
         validate_realtime(&c.realtime, &REALTIME_KEYS)?;
+        check(
+            "controller.max_constraint_error_m",
+            c.max_constraint_error_m,
+            (0.0..=1.0).contains(&c.max_constraint_error_m),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "controller.max_joint_velocity_rad_s",
+            c.max_joint_velocity_rad_s,
+            c.max_joint_velocity_rad_s >= 0.0 && c.max_joint_velocity_rad_s.is_finite(),
+            "must be >= 0",
+        )?;
+        check(
+            "controller.implausible_states_to_fault",
+            c.implausible_states_to_fault,
+            (1..=100_000).contains(&c.implausible_states_to_fault),
+            "must be in [1, 100000]",
+        )?;
         check(
             "controller.warm_up_us",
             c.warm_up_us,
