@@ -284,7 +284,7 @@ def open_ports(instance):
     command_service = pubsub(names["torque_command"], TorqueCommand, 4, 16, 0)
     # Not used here; opened like the Rust plant does, so that the service
     # exists with the contract's settings whoever comes first.
-    telemetry_service = pubsub(names["telemetry"], Telemetry, 2, 1000, 0)
+    telemetry_service = pubsub(names["telemetry"], Telemetry, 2, 1024, 1000)
 
     ports = {
         "node": node,

@@ -98,7 +98,7 @@
 /* subscriber_max_buffer_size */
 #define NNCOMP_STATE_BUFFER 4
 #define NNCOMP_COMMAND_BUFFER 16
-#define NNCOMP_TELEMETRY_BUFFER 1000
+#define NNCOMP_TELEMETRY_BUFFER 1024
 /* max_publishers */
 #define NNCOMP_MAX_STATE_PUBLISHERS 2
 #define NNCOMP_MAX_COMMAND_PUBLISHERS 4
@@ -108,7 +108,7 @@
 /* history_size */
 #define NNCOMP_STATE_HISTORY 1
 #define NNCOMP_COMMAND_HISTORY 0
-#define NNCOMP_TELEMETRY_HISTORY 0
+#define NNCOMP_TELEMETRY_HISTORY 1000
 /* enable_safe_overflow, the same on all three services (1 = true) */
 #define NNCOMP_SAFE_OVERFLOW 1
 

@@ -12,6 +12,7 @@
 //!   sim          the in-process sampled-data loop (plant and law, no transport)
 //!   launcher     `nncomp run`: the two daemons as child processes
 //!   conform      `nncomp conform`: checks any plant side against the contract
+//!   list         `nncomp list`: the instances on this machine
 //!   report       tables, CSV, figures
 //! ```
 //!
@@ -23,6 +24,7 @@
 pub mod conform;
 pub mod experiment;
 pub mod launcher;
+pub mod list;
 pub mod report;
 pub mod sim;
 

@@ -37,6 +37,8 @@ enum Command {
     Plot(PlotArgs),
     /// List the presets shipped with the tool.
     Presets,
+    /// List the instances on this machine (from iceoryx2's node list): roles, pids, alive or dead.
+    List(ListArgs),
     /// Check a plant-side process (a bridge) against docs/CONTRACT.md,
     /// playing the controller: one PASS/FAIL line per check; exit 0 only
     /// if all pass, 1 if any fails, 2 for bad arguments.
@@ -80,6 +82,17 @@ struct RunArgs {
     /// the NN toggled, in the same mode, for the comparison.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Instance name (services `nncomp/<instance>/...`), so that monitors
+    /// can find the run; default a fresh `run-<pid>-<ns>`.
+    #[arg(long)]
+    instance: Option<String>,
+}
+
+#[derive(Args)]
+struct ListArgs {
+    /// Print one JSON array instead of the lines.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -168,6 +181,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_two_process(&args),
         Command::Record(args) => record(&args),
         Command::Plot(args) => plot(&args),
+        Command::List(args) => list(&args),
         Command::Presets => {
             for (name, _) in PRESETS {
                 let description = Config::preset(name)
@@ -185,6 +199,17 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn list(args: &ListArgs) -> Result<(), String> {
+    let entries = nncomp::list::instances();
+    if args.json {
+        let line = serde_json::to_string(&entries).map_err(|e| e.to_string())?;
+        println!("{line}");
+    } else {
+        print!("{}", nncomp::list::text(&entries));
+    }
+    Ok(())
 }
 
 fn run_sim(args: &SimArgs) -> Result<(), String> {
@@ -267,8 +292,11 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
             .csv
             .clone()
             .or_else(|| scratch.as_ref().map(|s| s.0.clone())),
-        instance: None,
+        instance: args.instance.clone(),
     };
+    if let Some(name) = &request.instance {
+        nncomp::wire::service_names(name)?;
+    }
     let outcome = launcher::run(&request, &stop)?;
     if args.exp.json {
         println!("{}", outcome.summary);

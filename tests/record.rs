@@ -32,9 +32,9 @@ fn record_writes_the_telemetry_of_a_run_and_plot_draws_it() {
             "1",
         ],
     );
-    // The recorder must have subscribed before the controller publishes (the
-    // telemetry service has no history, and a lockstep second takes a few
-    // ms): it says so once its subscriber exists.
+    // The recorder subscribes before the controller publishes, so that it
+    // sees the whole run (a late one would start with the last 1000 samples,
+    // tests/monitoring.rs): it says so once its subscriber exists.
     recorder.wait_for_log("the recorder subscribed", |line| {
         line.starts_with("recording ")
     });

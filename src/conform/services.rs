@@ -20,8 +20,9 @@ use iceoryx2::service::static_config::publish_subscribe::StaticConfig;
 
 use super::{CheckResult, Options, PLANT_NODE, SERVICES};
 use crate::transport::{
-    Svc, COMMAND_BUFFER, MAX_COMMAND_PUBLISHERS, MAX_STATE_PUBLISHERS, MAX_SUBSCRIBERS,
-    MAX_TELEMETRY_PUBLISHERS, STATE_BUFFER, TELEMETRY_BUFFER,
+    Svc, COMMAND_BUFFER, COMMAND_HISTORY, MAX_COMMAND_PUBLISHERS, MAX_STATE_PUBLISHERS,
+    MAX_SUBSCRIBERS, MAX_TELEMETRY_PUBLISHERS, SAFE_OVERFLOW, STATE_BUFFER, STATE_HISTORY,
+    TELEMETRY_BUFFER, TELEMETRY_HISTORY,
 };
 use crate::wire::{self, JointState, Telemetry, TorqueCommand};
 
@@ -50,8 +51,8 @@ pub(crate) const STATE_QOS: Qos = Qos {
     max_publishers: MAX_STATE_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
     subscriber_max_buffer_size: STATE_BUFFER,
-    history_size: 1,
-    safe_overflow: true,
+    history_size: STATE_HISTORY,
+    safe_overflow: SAFE_OVERFLOW,
 };
 
 /// The contract's settings of `torque_command`.
@@ -59,8 +60,8 @@ pub(crate) const COMMAND_QOS: Qos = Qos {
     max_publishers: MAX_COMMAND_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
     subscriber_max_buffer_size: COMMAND_BUFFER,
-    history_size: 0,
-    safe_overflow: true,
+    history_size: COMMAND_HISTORY,
+    safe_overflow: SAFE_OVERFLOW,
 };
 
 /// The contract's settings of `telemetry`.
@@ -68,8 +69,8 @@ pub(crate) const TELEMETRY_QOS: Qos = Qos {
     max_publishers: MAX_TELEMETRY_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
     subscriber_max_buffer_size: TELEMETRY_BUFFER,
-    history_size: 0,
-    safe_overflow: true,
+    history_size: TELEMETRY_HISTORY,
+    safe_overflow: SAFE_OVERFLOW,
 };
 
 impl Qos {

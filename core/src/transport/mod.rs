@@ -43,8 +43,10 @@ pub const STATE_BUFFER: usize = 4;
 /// Buffer of the command subscriber. It holds every command of a burst so
 /// that the plant can validate and count each one.
 pub const COMMAND_BUFFER: usize = 16;
-/// Buffer of a telemetry subscriber: 1 s at 1 kHz.
-pub const TELEMETRY_BUFFER: usize = 1000;
+/// Buffer of a telemetry subscriber: about 1 s at 1 kHz, a little more
+/// than [`TELEMETRY_HISTORY`], so that the sample that delivers a late
+/// subscriber's history does not overwrite its oldest entry.
+pub const TELEMETRY_BUFFER: usize = 1024;
 /// Publishers allowed on the command service: the controller, a restarted
 /// controller whose predecessor is not yet cleaned up, and tools.
 pub const MAX_COMMAND_PUBLISHERS: usize = 4;
@@ -60,8 +62,12 @@ pub const STATE_HISTORY: usize = 1;
 /// History of the command service: none (an old command must never be
 /// delivered to a plant that starts later).
 pub const COMMAND_HISTORY: usize = 0;
-/// History of the telemetry service.
-pub const TELEMETRY_HISTORY: usize = 0;
+/// History of the telemetry service: a monitor that subscribes late starts
+/// with the last second at 1 kHz (iceoryx2 delivers it with the
+/// publisher's next sample). It costs shared memory: the publisher's pool
+/// holds this many samples more (144 B each plus iceoryx2's header, about
+/// 150 KiB) on top of its subscribers' buffers.
+pub const TELEMETRY_HISTORY: usize = 1000;
 /// Every publish-subscribe service overwrites the oldest sample of a full
 /// subscriber queue rather than blocking the publisher.
 pub const SAFE_OVERFLOW: bool = true;
