@@ -1228,6 +1228,9 @@ fn fake_plant_sends(mode: &str, bad: BadState, expected: &[&str]) {
     );
     assert_eq!(last.sequence, first.sequence + 1, "{last:?}");
     assert_eq!(last.torque_nm, [0.0, 0.0], "{last:?}");
+    // Regression: it named state 0 after a FAULT state 1, but state 1
+    // after a NaN state 1. It names the bad state in every case.
+    assert_eq!(last.state_sequence, bad_state.sequence, "{bad:?}: {last:?}");
 
     let v = controller.json();
     assert_eq!(v["mode"], mode, "{v}");

@@ -450,6 +450,9 @@ impl<C: Clock> ControllerLoop<C> {
                 continue;
             }
             if state.flags & nncomp_core::wire::state_flags::FAULT != 0 {
+                // The final safe command names the faulted state, as it
+                // names a state the law refused.
+                self.last_state_sequence = Some(state.sequence);
                 return Err(ControllerError::PlantFault {
                     sequence: state.sequence,
                 });
@@ -558,8 +561,11 @@ impl<C: Clock> ControllerLoop<C> {
         }
         tracing::warn!(reason = %why, "plant lost ({process}): safe torque commanded, waiting for it");
         self.awaiting_first_state = true;
-        // A returning (or new) plant pairs afresh.
+        // A returning (or new) plant pairs afresh, and its time starts
+        // again from 0.
         self.plant = None;
+        self.last_used_time_s = None;
+        self.implausible_in_row = 0;
         self.last_state_sequence = None;
         loop {
             let since = self.clock.now_ns();

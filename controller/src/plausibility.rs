@@ -66,7 +66,9 @@ impl fmt::Display for Implausible {
 impl Plausibility {
     /// Checks one state: `constraint_error_m` is its `|Phi(q)|`,
     /// `dq_rad_s` its velocities, `time_s` its time, `previous_s` the time
-    /// of the last state used (if any). Real-time safe.
+    /// of the last state used (if any). A state with a NaN or infinite
+    /// number passes here: the law refuses it and the run stops at once
+    /// (a non-finite measurement is a fault, not a glitch). Real-time safe.
     pub fn check(
         &self,
         constraint_error_m: f64,
@@ -74,6 +76,12 @@ impl Plausibility {
         time_s: f64,
         previous_s: Option<f64>,
     ) -> Option<Implausible> {
+        let finite = constraint_error_m.is_finite()
+            && dq_rad_s.iter().all(|x| x.is_finite())
+            && time_s.is_finite();
+        if !finite {
+            return None;
+        }
         let limit_m = self.max_constraint_error_m;
         if limit_m > 0.0 && constraint_error_m > limit_m {
             return Some(Implausible::OffConstraint {
@@ -133,6 +141,12 @@ mod tests {
         );
         // The same time again (a republication) is not backwards.
         assert_eq!(BOUNDS.check(0.0, [0.0; 2], 0.6, Some(0.6)), None);
+    }
+
+    #[test]
+    fn a_non_finite_state_is_left_to_the_law_which_stops_at_once() {
+        assert_eq!(BOUNDS.check(0.0, [0.0, f64::INFINITY], 1.0, None), None);
+        assert_eq!(BOUNDS.check(f64::NAN, [0.0; 2], 1.0, None), None);
     }
 
     #[test]
