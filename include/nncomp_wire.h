@@ -60,6 +60,7 @@
 #define NNCOMP_STATE_TORQUE_SATURATED 0x0008u /* last command clipped to the limit */
 #define NNCOMP_STATE_FAULT 0x0010u            /* plant fault: last good state, it stops */
 #define NNCOMP_STATE_BRIDGE_ERROR 0x0020u     /* transient bridge fault: safe torque ran */
+#define NNCOMP_STATE_TORQUE_HELD 0x0040u      /* hold stage: last applied torque kept */
 
 /* nncomp_torque_command.flags */
 #define NNCOMP_COMMAND_ENABLE 0x0001u    /* apply torque_nm; else safe torque */

@@ -56,6 +56,11 @@ struct ConformArgs {
     /// The plant's watchdog_periods.
     #[arg(long, default_value_t = 3)]
     watchdog_periods: u32,
+    /// The plant's hold stage, plant.hold_last_periods (nncomp-plant's
+    /// default 20; 0 for a plant side without one): the trip is expected
+    /// this many periods after the watchdog time.
+    #[arg(long, default_value_t = nncomp::plant::settings::HOLD_LAST_PERIODS)]
+    hold_periods: u32,
     /// The plant's torque limit, N m (on real hardware: configure the
     /// bridge with a low limit and pass the same here).
     #[arg(long, default_value_t = 50.0)]
@@ -389,7 +394,7 @@ fn conform(args: &ConformArgs) -> ExitCode {
         args.torque,
         args.period_ms,
     ) {
-        Ok(o) => o,
+        Ok(o) => o.with_hold_periods(args.hold_periods),
         Err(e) => {
             eprintln!("nncomp conform: {e}");
             return ExitCode::from(2);

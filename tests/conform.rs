@@ -30,6 +30,9 @@ const ICEORYX2_PY_VERSION: &str = "0.10.0";
 /// Safety net passed to the bridge, in s.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 
+/// The Python bridge has the contract's watchdog but no hold stage.
+const PYTHON: [&str; 2] = ["--hold-periods", "0"];
+
 /// Every check, in the order the report lists them.
 const CHECKS: [&str; 14] = [
     "services",
@@ -121,13 +124,17 @@ const TIMING_CHECKS: [&str; 2] = ["idle_clock", "watchdog"];
 
 /// Runs `nncomp conform --instance id --json` to its end; its exit code,
 /// its report, and the process (for messages).
-fn conform(scratch: &Scratch, id: &str) -> (Option<i32>, Value, Proc) {
-    run_conform(scratch, id, "conform")
+fn conform(scratch: &Scratch, id: &str, extra: &[&str]) -> (Option<i32>, Value, Proc) {
+    run_conform(scratch, id, "conform", extra)
 }
 
 /// [`conform`], rerun once if only [`TIMING_CHECKS`] failed.
-fn conform_expecting_a_pass(scratch: &Scratch, id: &str) -> (Option<i32>, Value, Proc) {
-    let first = run_conform(scratch, id, "conform");
+fn conform_expecting_a_pass(
+    scratch: &Scratch,
+    id: &str,
+    extra: &[&str],
+) -> (Option<i32>, Value, Proc) {
+    let first = run_conform(scratch, id, "conform", extra);
     let failed: Vec<String> = verdicts(&first.1)
         .into_iter()
         .filter(|(_, passed)| !passed)
@@ -140,13 +147,19 @@ fn conform_expecting_a_pass(scratch: &Scratch, id: &str) -> (Option<i32>, Value,
         "only timing checks failed ({failed:?}; a loaded machine?); rerunning once. First run:\n{}",
         lines(&first.1)
     );
-    run_conform(scratch, id, "conform-rerun")
+    run_conform(scratch, id, "conform-rerun", extra)
 }
 
-fn run_conform(scratch: &Scratch, id: &str, label: &str) -> (Option<i32>, Value, Proc) {
+fn run_conform(
+    scratch: &Scratch,
+    id: &str,
+    label: &str,
+    extra: &[&str],
+) -> (Option<i32>, Value, Proc) {
     let mut command = Command::new(NNCOMP);
     command
         .args(["conform", "--instance", id, "--json"])
+        .args(extra)
         .env("RUST_LOG", "warn");
     let mut p = Proc::start(scratch, label, &mut command);
     let code = p.wait().code();
@@ -234,7 +247,7 @@ fn conform_passes_against_nncomp_plant_in_follow_clocking() {
     let id = instance("follow");
     let scratch = Scratch::new(&id);
     let plant = plant(&scratch, &id, "follow");
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &[]);
     assert_all_pass(code, &report, &conform, &plant);
     assert_eq!(report["clocking"], "follow", "{report}");
     assert_eq!(
@@ -249,7 +262,7 @@ fn conform_passes_against_nncomp_plant_in_free_run() {
     let id = instance("free");
     let scratch = Scratch::new(&id);
     let plant = plant(&scratch, &id, "free-run");
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &[]);
     assert_all_pass(code, &report, &conform, &plant);
     assert_eq!(report["clocking"], "free-run", "{report}");
 }
@@ -260,7 +273,7 @@ fn conform_passes_against_the_mock_bridge() {
     let id = instance("mock");
     let scratch = Scratch::new(&id);
     let mut plant = plant_with(&scratch, &id, &["--bridge", "mock"]);
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &[]);
     assert_all_pass(code, &report, &conform, &plant);
     plant.signal(libc::SIGTERM);
     plant.wait_for_code(0);
@@ -287,7 +300,7 @@ fn conform_passes_against_the_bridge_template_as_the_bridge_guide_runs_it() {
     command.args(["--instance", &id]);
     let mut bridge = Proc::start(&scratch, "bridge_template", &mut command);
     bridge.wait_for_log("that it is ready", |l| l.contains("bridge_template: ready"));
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &[]);
     assert_all_pass(code, &report, &conform, &bridge);
     assert_eq!(report["clocking"], "free-run", "{report}");
     bridge.signal(libc::SIGTERM);
@@ -306,7 +319,7 @@ fn conform_passes_against_the_python_bridge() {
     let id = instance("py");
     let scratch = Scratch::new(&id);
     let mut bridge = bridge(&scratch, &id, &[]);
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &PYTHON);
     assert_all_pass(code, &report, &conform, &bridge);
     bridge.signal(libc::SIGTERM);
     bridge.wait_for_code(0);
@@ -331,7 +344,7 @@ fn conform_fails_the_watchdog_check_against_a_bridge_without_watchdog() {
     let id = instance("nowd");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "no-watchdog"]);
-    let (code, report, conform) = conform(&scratch, &id);
+    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
     assert_fails(code, &report, "watchdog", &conform);
     let detail = check(&report, "watchdog")["detail"]
         .as_str()
@@ -349,7 +362,7 @@ fn conform_fails_the_nan_check_against_a_bridge_that_applies_nan() {
     let id = instance("nan");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "apply-nan"]);
-    let (code, report, conform) = conform(&scratch, &id);
+    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
     assert_fails(code, &report, "rejects_nan", &conform);
     let detail = check(&report, "rejects_nan")["detail"]
         .as_str()
@@ -377,7 +390,7 @@ fn conform_fails_the_answers_check_against_a_bridge_that_never_answers() {
     let id = instance("noecho");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "no-echo"]);
-    let (code, report, conform) = conform(&scratch, &id);
+    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
     assert_fails(code, &report, "answers", &conform);
     let detail = check(&report, "answers")["detail"]
         .as_str()
@@ -396,7 +409,7 @@ fn conform_without_a_plant_side_fails_every_check_that_needs_one() {
     let _many = shared();
     let id = instance("none");
     let scratch = Scratch::new(&id);
-    let (code, report, conform) = conform(&scratch, &id);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_eq!(code, Some(1), "{}", conform.dump());
     let v = verdicts(&report);
     assert!(!v[0].1 && !v[1].1 && !v[2].1, "{}", lines(&report));
@@ -454,7 +467,7 @@ fn conform_names_the_setting_of_a_service_created_with_the_wrong_settings() {
         .enable_safe_overflow(true)
         .create()
         .expect("the service");
-    let (code, report, conform) = conform(&scratch, &id);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_eq!(code, Some(1), "{}", conform.dump());
     let services = check(&report, "services");
     assert_eq!(services["passed"], false, "{}", lines(&report));

@@ -160,6 +160,7 @@ use std::collections::BTreeSet;
 use std::time::Duration;
 
 use nncomp::experiment::Config;
+use nncomp::plant::settings::HOLD_LAST_PERIODS;
 use nncomp::rt::clock::monotonic_ns;
 use nncomp::transport::{ControllerPorts, PlantPorts};
 use nncomp::wire::{
@@ -192,6 +193,10 @@ const PATIENT_CONTROLLER: &str = "[controller]\nlost_after_cycles = 1000\n";
 
 fn tripped(s: &JointState) -> bool {
     s.flags & state_flags::WATCHDOG_TRIPPED != 0
+}
+
+fn torque_held(s: &JointState) -> bool {
+    s.flags & state_flags::TORQUE_HELD != 0
 }
 
 fn rejected(s: &JointState) -> bool {
@@ -311,12 +316,13 @@ fn stop_plant(plant: &mut Proc) -> Value {
 fn check_every_sample_applied_or_safe(p: &Value) {
     assert_eq!(
         u64_of(p, "samples"),
-        u64_of(p, "commands_applied") + u64_of(p, "safe_torque_cycles"),
-        "samples = commands_applied + safe_torque_cycles in {p}"
+        u64_of(p, "commands_applied") + u64_of(p, "safe_torque_cycles") + u64_of(p, "held_cycles"),
+        "samples = commands_applied + safe_torque_cycles + held_cycles in {p}"
     );
 }
 
-/// How the test proves "only the safe torque since the kill": the plant
+/// How the test proves "only the held last torque, for at most the hold
+/// stage, then only the safe torque since the kill": the plant
 /// prints its counters only at exit, so they cannot say when a command was
 /// applied. The test therefore subscribes to the plant's joint states
 /// itself (see [`observe::StateObserver`]). Each state carries the
@@ -362,9 +368,18 @@ fn killing_the_controller_trips_the_plant_watchdog_and_only_the_safe_torque_is_a
         .expect("states before the kill");
 
     let (in_flight, tail) = after_kill(&seen);
+    // The hold stage: at most `hold_last_periods` samples keep the last
+    // applied torque (flagged TORQUE_HELD) before the trip; the rest in
+    // flight are answers already on their way.
+    let held = in_flight.iter().filter(|s| torque_held(s)).count();
     assert!(
-        in_flight.len() <= nncomp::transport::STATE_BUFFER + nncomp::transport::COMMAND_BUFFER,
-        "{} untripped states after the reaped controller: {in_flight:?}",
+        held as u32 <= HOLD_LAST_PERIODS,
+        "{held} held states, more than the hold stage's {HOLD_LAST_PERIODS}"
+    );
+    assert!(
+        in_flight.len() - held
+            <= nncomp::transport::STATE_BUFFER + nncomp::transport::COMMAND_BUFFER,
+        "{} untripped, unheld states after the reaped controller: {in_flight:?}",
         in_flight.len()
     );
     assert!(tail.len() >= TRIPPED_AFTER_KILL, "{}", tail.len());

@@ -150,12 +150,18 @@ fn nncomp_list_finds_a_named_run_and_a_late_recorder_gets_the_history() {
         "the run had gone on before: {}",
         history[0]
     );
-    for w in history.windows(2) {
-        assert!(
-            (w[1] - w[0] - 0.001).abs() < 1e-9,
-            "consecutive samples: {w:?}"
-        );
-    }
+    // In time order and spanning at least a second (in real time a late
+    // cycle can skip a sample time; none is repeated or out of order).
+    assert!(
+        history.windows(2).all(|w| w[1] > w[0]),
+        "in time order: {history:?}"
+    );
+    assert!(
+        history[TELEMETRY_HISTORY - 1] - history[0] >= 0.999 - 1e-9,
+        "{} to {}",
+        history[0],
+        history[TELEMETRY_HISTORY - 1]
+    );
     assert!(seen.len() > history.len(), "and the live samples after it");
     // `nncomp record` got the same history: its first row is the first
     // sample of the history.

@@ -106,6 +106,10 @@ pub mod state_flags {
     /// The bridge reported a transient fault since the previous state (a
     /// read or a write failed): at least one sample ran with the safe torque.
     pub const BRIDGE_ERROR: u16 = 1 << 5;
+    /// No command came within the watchdog time: the plant holds the last
+    /// applied torque (the hold stage, at most `plant.hold_last_periods`
+    /// samples) before the safe torque and `WATCHDOG_TRIPPED`.
+    pub const TORQUE_HELD: u16 = 1 << 6;
 }
 
 /// Bits of [`TorqueCommand::flags`].

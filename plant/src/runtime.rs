@@ -87,6 +87,9 @@ pub struct PlantCounters {
     pub watchdog_trips: u64,
     /// Samples run with the safe torque.
     pub safe_torque_cycles: u64,
+    /// Samples of the hold stage: the last applied torque, run by the
+    /// runtime on its own after the watchdog time.
+    pub held_cycles: u64,
     /// Transient faults the bridge reported (each cost a safe-torque sample).
     pub bridge_transient_faults: u64,
 }
@@ -241,6 +244,11 @@ pub struct PlantRuntime<B: Bridge> {
     safe_requested: bool,
     /// Transient faults in a row.
     transient_in_row: u32,
+    /// The torque of the last command judged, if it was applied: what the
+    /// hold stage keeps.
+    last_applied_torque: Option<[f64; 2]>,
+    /// Samples of the hold stage in the current silence.
+    held_in_silence: u32,
     /// The sender whose sequences `last_applied` and `last_processed`
     /// count, and whether the plant is paired with it.
     owner: Option<Origin>,
@@ -295,6 +303,8 @@ impl<B: Bridge> PlantRuntime<B> {
             watchdog_tripped: false,
             safe_requested: false,
             transient_in_row: 0,
+            last_applied_torque: None,
+            held_in_silence: 0,
             safe_next: false,
             owner: None,
             paired: false,
@@ -354,6 +364,7 @@ impl<B: Bridge> PlantRuntime<B> {
         let period = self.settings.period_ns;
         let mut last_publish_ns = clock.now_ns();
         let mut next_own_tick_ns = 0;
+        let mut own_clock = false;
         while !stop.load(Ordering::Relaxed) {
             if let Some((cmd, origin)) = self.ports.receive_with_origin()? {
                 // A foreign command is not answered and takes no sample.
@@ -365,20 +376,23 @@ impl<B: Bridge> PlantRuntime<B> {
             }
             let now = clock.now_ns();
             if self.watchdog_expired(now) {
-                // The controller is gone: take over the clock with the safe
-                // torque, on absolute deadlines, until commands resume.
-                if !self.watchdog_tripped {
-                    self.trip_watchdog();
+                // The controller is late or gone: take over the clock, on
+                // absolute deadlines, holding the last torque for the hold
+                // stage, then with the safe torque, until commands resume.
+                if !own_clock {
+                    own_clock = true;
                     next_own_tick_ns = now;
                 }
                 if now >= next_own_tick_ns {
-                    self.sample(Torque::Safe)?;
+                    let torque = self.silence_torque();
+                    self.sample(torque)?;
                     last_publish_ns = now;
                     next_own_tick_ns = next_deadline_after(next_own_tick_ns + period, now, period);
                 }
                 self.wait_for_command(0, next_own_tick_ns)?;
                 continue;
             }
+            own_clock = false;
             if now.saturating_sub(last_publish_ns) >= REPUBLISH_INTERVAL_NS {
                 self.publish()?;
                 last_publish_ns = now;
@@ -437,11 +451,10 @@ impl<B: Bridge> PlantRuntime<B> {
                     self.held = torque;
                 }
             }
-            if self.watchdog_expired(now) && !self.watchdog_tripped {
-                self.trip_watchdog();
-            }
-            let torque = if self.watchdog_tripped || self.safe_next {
+            let torque = if self.safe_next {
                 Torque::Safe
+            } else if self.watchdog_expired(now) {
+                self.silence_torque()
             } else {
                 self.held
             };
@@ -450,6 +463,28 @@ impl<B: Bridge> PlantRuntime<B> {
             deadline = next_deadline_after(deadline + period, now, period);
         }
         Ok(())
+    }
+
+    /// The torque of a sample after the watchdog time without a command:
+    /// the last applied torque for up to `hold_last_periods` samples (the
+    /// hold stage, as libfranka reuses the last torque for a lost packet),
+    /// then the safe torque, tripping the watchdog. If the last command
+    /// judged was not applied, there is nothing to hold.
+    fn silence_torque(&mut self) -> Torque {
+        if !self.watchdog_tripped {
+            let hold = self
+                .last_applied_torque
+                .filter(|_| self.held_in_silence < self.settings.hold_last_periods);
+            if let Some(tau) = hold {
+                self.held_in_silence += 1;
+                self.counters.held_cycles += 1;
+                self.flags |= state_flags::TORQUE_HELD;
+                return Torque::Command(tau);
+            }
+            self.flags &= !state_flags::TORQUE_HELD;
+            self.trip_watchdog();
+        }
+        Torque::Safe
     }
 
     fn trip_watchdog(&mut self) {
@@ -540,6 +575,8 @@ impl<B: Bridge> PlantRuntime<B> {
         };
         let verdict = validate(cmd, window, &self.settings);
         self.flags &= !(state_flags::COMMAND_REJECTED | state_flags::TORQUE_SATURATED);
+        // Only an applied command leaves a torque for the hold stage.
+        self.last_applied_torque = None;
         let c = &mut self.counters;
         match verdict {
             Verdict::Apply { torque_nm, clipped } => {
@@ -560,6 +597,9 @@ impl<B: Bridge> PlantRuntime<B> {
                 self.last_processed = self.last_processed.max(cmd.sequence);
                 self.last_command_ns = now_ns;
                 self.safe_requested = false;
+                self.last_applied_torque = Some(torque_nm);
+                self.held_in_silence = 0;
+                self.flags &= !state_flags::TORQUE_HELD;
                 if self.watchdog_tripped {
                     self.watchdog_tripped = false;
                     self.flags &= !state_flags::WATCHDOG_TRIPPED;
@@ -751,6 +791,7 @@ mod tests {
             safe_torque: SafeTorque::Zero,
             safe_damping_nm_s: 0.0,
             watchdog_periods: 3,
+            hold_last_periods: 0,
         }
     }
 

@@ -87,6 +87,13 @@ pub struct PlantConfig {
     /// Sample periods without a command before the watchdog applies the
     /// safe torque; 0 turns it off. Default 3. Range [0, 100000].
     pub watchdog_periods: u32,
+    /// The hold stage: after the watchdog time without a command, the plant
+    /// keeps the last applied torque for up to this many sample periods
+    /// (flagged `TORQUE_HELD`, counted `held_cycles`) before the safe
+    /// torque; 0 goes to the safe torque at once. Default
+    /// [`HOLD_LAST_PERIODS`].
+    /// Range [0, 1000].
+    pub hold_last_periods: u32,
     /// The mock bridge's model and injected faults (`bridge = "mock"`).
     pub mock: MockConfig,
     /// Real-time set-up of the plant process.
@@ -106,11 +113,16 @@ impl Default for PlantConfig {
             safe_torque: SafeTorque::Damping,
             safe_damping_nm_s: 2.0,
             watchdog_periods: 3,
+            hold_last_periods: HOLD_LAST_PERIODS,
             mock: MockConfig::default(),
             realtime: RealtimeConfig::default(),
         }
     }
 }
+
+/// Default of `plant.hold_last_periods` (see docs/SAFETY.md for how it was
+/// chosen and what it allows with a dead controller).
+pub const HOLD_LAST_PERIODS: u32 = 20;
 
 /// Keys of `[plant.dynamics]`.
 pub const DYNAMICS_KEYS: DynamicsKeys = DynamicsKeys {
@@ -162,6 +174,12 @@ impl PlantConfig {
             self.watchdog_periods <= 100_000,
             "must be in [0, 100000]",
         )?;
+        check(
+            "plant.hold_last_periods",
+            self.hold_last_periods,
+            self.hold_last_periods <= 1000,
+            "must be in [0, 1000]",
+        )?;
         self.mock.validate(run)?;
         validate_realtime(&self.realtime, &REALTIME_KEYS)
     }
@@ -176,6 +194,7 @@ impl PlantConfig {
             safe_torque: self.safe_torque,
             safe_damping_nm_s: self.safe_damping_nm_s,
             watchdog_periods: self.watchdog_periods,
+            hold_last_periods: self.hold_last_periods,
         }
     }
 }
@@ -197,6 +216,8 @@ pub struct RuntimeSettings {
     pub safe_damping_nm_s: f64,
     /// Sample periods without a command before the watchdog trips (0: off).
     pub watchdog_periods: u32,
+    /// Samples of the hold stage before the trip (0: none).
+    pub hold_last_periods: u32,
 }
 
 impl Default for RuntimeSettings {

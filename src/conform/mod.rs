@@ -123,6 +123,10 @@ pub struct Options {
     pub torque_nm: f64,
     /// The plant's sample period, ns.
     pub period_ns: u64,
+    /// The plant's hold stage (`plant.hold_last_periods`): periods of the
+    /// last torque between the watchdog time and the trip; 0 for a plant
+    /// without one.
+    pub hold_periods: u32,
 }
 
 impl Options {
@@ -161,12 +165,27 @@ impl Options {
             torque_limit_nm,
             torque_nm,
             period_ns: (period_ms * 1e6).round() as u64,
+            hold_periods: 0,
         })
     }
 
-    /// The watchdog time `watchdog_periods x period`, ns.
+    /// The same options for a plant with a hold stage of `periods`.
+    pub fn with_hold_periods(self, periods: u32) -> Self {
+        Self {
+            hold_periods: periods,
+            ..self
+        }
+    }
+
+    /// Periods from the last command to the trip: the watchdog time plus
+    /// the hold stage.
+    pub fn trip_periods(&self) -> u32 {
+        self.watchdog_periods + self.hold_periods
+    }
+
+    /// The time to the trip, `trip_periods x period`, ns.
     pub fn watchdog_ns(&self) -> u64 {
-        u64::from(self.watchdog_periods) * self.period_ns
+        u64::from(self.trip_periods()) * self.period_ns
     }
 
     /// The torque of the over-limit command: just over the limit (by 0.1 %,

@@ -3,7 +3,9 @@
 //! Watchdog, measured [`TRIES`] times and judged on the median trip time
 //! (the machines are noisy VMs with stalls of tens of ms): after a priming
 //! command, silence. The first state with WATCHDOG_TRIPPED must come
-//! `watchdog_periods` periods after the priming command was judged, within
+//! `watchdog_periods` plus `hold_periods` periods (the watchdog time and the
+//! plant's hold stage, during which it keeps the last torque and flags
+//! TORQUE_HELD) after the priming command was judged, within
 //! one period either way: its `stamp_ns` against the `stamp_ns` of the state
 //! answering the command (both `CLOCK_MONOTONIC`). The plant's watchdog
 //! counts from when it judged the command, and both states are stamped
@@ -232,7 +234,7 @@ fn run_trip(session: &mut Session) -> Result<CheckResult, String> {
         .map(|t| t.trip_ns.map_or(f64::INFINITY, |n| n as f64))
         .collect();
     let med = median(&trips).unwrap_or(f64::INFINITY);
-    let (low, high) = trip_window_ns(opts.watchdog_periods, opts.period_ns, session.clocking);
+    let (low, high) = trip_window_ns(opts.trip_periods(), opts.period_ns, session.clocking);
     let shares: Vec<f64> = tries.iter().map(|t| t.tick_share).collect();
     let share = median(&shares).unwrap_or(0.0);
     let shown: Vec<String> = trips
@@ -251,10 +253,12 @@ fn run_trip(session: &mut Session) -> Result<CheckResult, String> {
         "never".into()
     };
     let window = format!(
-        "window {:.1} to {:.1} ms for {} periods of {:.3} ms, {} clocking",
+        "window {:.1} to {:.1} ms for {} periods (watchdog {} + hold {}) of {:.3} ms, {} clocking",
         ms(low as f64),
         ms(high as f64),
+        opts.trip_periods(),
         opts.watchdog_periods,
+        opts.hold_periods,
         ms(opts.period_ns as f64),
         session.clocking.as_str()
     );
