@@ -90,6 +90,8 @@ pub struct PlantCounters {
     /// Samples of the hold stage: the last applied torque, run by the
     /// runtime on its own after the watchdog time.
     pub held_cycles: u64,
+    /// The longest hold stage, samples (how close the run came to a trip).
+    pub held_longest: u64,
     /// Transient faults the bridge reported (each cost a safe-torque sample).
     pub bridge_transient_faults: u64,
 }
@@ -478,6 +480,10 @@ impl<B: Bridge> PlantRuntime<B> {
             if let Some(tau) = hold {
                 self.held_in_silence += 1;
                 self.counters.held_cycles += 1;
+                self.counters.held_longest = self
+                    .counters
+                    .held_longest
+                    .max(u64::from(self.held_in_silence));
                 self.flags |= state_flags::TORQUE_HELD;
                 return Torque::Command(tau);
             }
