@@ -399,3 +399,22 @@ fn features<const P: usize>(
     }
     x
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: the guard printed "|det [J; P]| = -0.0159", a signed
+    /// value inside absolute-value bars.
+    #[test]
+    fn the_singularity_guard_prints_the_magnitude() {
+        let text = ControlFault::NearSingular {
+            det: -0.0159,
+            limit: 0.02,
+            t_s: 1.0,
+        }
+        .to_string();
+        assert!(text.contains("|det [J; P]| = 0.0159"), "{text}");
+        assert!(!text.contains("-0.0159"), "{text}");
+    }
+}
