@@ -46,6 +46,12 @@ drives anything:
   produced reports dq = NaN;
 - `no-echo`: last_command_sequence stays 0, so no command is ever answered.
 
+It is a minimal stand-in: it does not pair with one controller (it judges
+every publisher's commands, where nncomp-plant's runtime ignores all but the
+paired controller's, CONTRACT.md "Pairing") and it has no hold stage (the
+safe torque comes at the watchdog time; run `nncomp conform` against it with
+`--hold-periods 0`).
+
 Stops after --commands N commands received (0: no limit), on SIGTERM or
 SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
 
