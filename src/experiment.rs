@@ -21,7 +21,7 @@ use nncomp_core::settings::{check, validate_robot, validate_trajectory, RunConfi
 use nncomp_core::task_space::TaskFrame;
 use nncomp_core::trajectory::SineTrajectory;
 use nncomp_plant::settings::PlantConfig;
-use nncomp_plant::sim::{self, FiveBarPlant};
+use nncomp_plant::sim::{self, SimPlant};
 
 pub use nncomp_core::cli::PRESETS;
 pub use nncomp_core::settings::ConfigError;
@@ -106,8 +106,12 @@ impl Config {
     /// fault in its first cycle (e.g. `plant.initial_position_m = 0.8466`,
     /// where `|det [J; P]|` is 0.0146 against the default guard 0.02).
     fn check_start_against_guard(&self) -> Result<(), ConfigError> {
-        let q0 = sim::initial_configuration(&self.robot, self.plant.initial_position_m)
-            .expect("validated: the start is reachable");
+        let q0 = sim::initial_configuration_off_wall(
+            &self.robot,
+            self.plant.initial_position_m,
+            self.plant.initial_gap_m,
+        )
+        .expect("validated: the start is reachable");
         let frame = TaskFrame::<2, 1, 1>::new(&self.robot, &q0, &Vector2::zeros());
         let det = frame.map_or(0.0, |f| determinant(&f.jq).abs());
         let guard = self.controller.min_jacobian_det;
@@ -123,7 +127,7 @@ impl Config {
     }
 
     /// The simulated plant of this experiment, at rest at its start.
-    pub fn sim_plant(&self) -> FiveBarPlant {
+    pub fn sim_plant(&self) -> SimPlant {
         sim::plant(&self.plant, &self.robot, &self.run)
     }
 

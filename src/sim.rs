@@ -9,7 +9,7 @@ use nncomp_controller::control_law::{ControlFault, ControlOutput, Measurement};
 use nncomp_controller::tracking::Tracker;
 use nncomp_core::trajectory::Desired;
 use nncomp_plant::sim::integrator::PlantFault;
-use nncomp_plant::sim::FiveBarPlant;
+use nncomp_plant::sim::SimPlant;
 
 use crate::experiment::Config;
 
@@ -43,7 +43,7 @@ pub struct Step {
 /// one sample under the torque held constant. Allocation-free.
 pub fn closed_loop_step(
     config: &Config,
-    plant: &mut FiveBarPlant,
+    plant: &mut SimPlant,
     law: &mut FiveBarLaw,
 ) -> Result<Step, SimError> {
     let state = *plant.state();

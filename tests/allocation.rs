@@ -11,6 +11,7 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nncomp::experiment::Config;
+use nncomp::model::ConstraintKinematics;
 use nncomp::sim;
 
 struct Counting;
@@ -111,6 +112,24 @@ fn control_cycle_does_not_allocate() {
         probe >= 1,
         "the counting allocator counted {probe} allocations"
     );
+
+    // The compliant wall, stepped under a push into it (the paper's law is
+    // not made for it yet): impact from a gap, then steady contact.
+    let config = Config::from_toml(
+        "[plant]\ninitial_gap_m = 0.002\n[plant.contact]\nmodel = \"compliant\"\nstiffness_n_per_m = 1e6\n",
+    )
+    .expect("config");
+    let mut plant = config.sim_plant();
+    let q0 = plant.state().q;
+    // A Cartesian push of 10 N into the wall, held.
+    let push = plant.kinematics().constraint_jacobian(&q0).transpose() * -10.0;
+    let n = allocations_in(|| {
+        for _ in 0..CYCLES {
+            black_box(plant.step(&push).expect("step"));
+        }
+    });
+    assert!(plant.in_contact(), "the push reached the wall");
+    assert_eq!(n, 0, "compliant wall: {n} allocations in {CYCLES} samples");
 
     for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
         for nn in [true, false] {

@@ -14,7 +14,7 @@ use nncomp::model::five_bar::{
 };
 use nncomp::model::{ConstraintKinematics, RobotDynamics};
 use nncomp::plant::sim::integrator::ConstrainedPlant;
-use nncomp::plant::sim::FiveBarPlant;
+use nncomp::plant::sim::SimPlant as FiveBarPlant;
 
 /// A joint velocity in the null space of `J` at `q` whose task velocity
 /// `P dq` is `speed` (m/s): the robot slides along the wall.

@@ -14,6 +14,7 @@ use nncomp_core::settings::{
 };
 
 use crate::mock::MockConfig;
+use crate::sim::contact::{ContactConfig, ContactModel};
 
 /// Who owns the clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -71,6 +72,11 @@ pub struct PlantConfig {
     /// Initial position along the wall `r_p(0)` in m, at rest. Default 0.35.
     /// Must be reachable on the wall.
     pub initial_position_m: f64,
+    /// Start this far off the wall, m, on its free side (only with a
+    /// compliant wall). Default 0. Range [0, 0.1].
+    pub initial_gap_m: f64,
+    /// The wall model (`[plant.contact]`): rigid (default) or compliant.
+    pub contact: ContactConfig,
     /// True dynamics, eq. (43). Default the paper's robot with Coriolis
     /// coefficient 0.467; 0.476 is the printed eq. (44).
     pub dynamics: FiveBarDynamics,
@@ -106,6 +112,8 @@ impl Default for PlantConfig {
             bridge: BridgeKind::Sim,
             substeps: 10,
             initial_position_m: 0.35,
+            initial_gap_m: 0.0,
+            contact: ContactConfig::default(),
             dynamics: FiveBarDynamics::PAPER,
             clock: Clocking::Follow,
             torque_limit_nm: 50.0,
@@ -149,7 +157,24 @@ impl PlantConfig {
             "must be in [1, 1000]",
         )?;
         validate_dynamics(&self.dynamics, &DYNAMICS_KEYS)?;
-        let reachable = crate::sim::initial_configuration(robot, self.initial_position_m).is_some();
+        self.contact.validate()?;
+        let rigid = self.contact.model == ContactModel::Rigid;
+        check(
+            "plant.initial_gap_m",
+            self.initial_gap_m,
+            (0.0..=0.1).contains(&self.initial_gap_m) && !(rigid && self.initial_gap_m != 0.0),
+            if rigid {
+                "must be 0 with the rigid wall (plant.contact.model = \"rigid\")"
+            } else {
+                "must be in [0, 0.1]"
+            },
+        )?;
+        let reachable = crate::sim::initial_configuration_off_wall(
+            robot,
+            self.initial_position_m,
+            self.initial_gap_m,
+        )
+        .is_some();
         check(
             "plant.initial_position_m",
             self.initial_position_m,
