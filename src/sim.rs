@@ -4,6 +4,7 @@
 //! both sides here without the transport; a lockstep run through the two
 //! processes computes the same numbers to the last bit.
 
+use nalgebra::{Vector1, Vector2};
 use nncomp_controller::build::FiveBarLaw;
 use nncomp_controller::control_law::{ControlFault, ControlOutput, Measurement};
 use nncomp_controller::tracking::Tracker;
@@ -46,13 +47,15 @@ pub fn closed_loop_step(
     plant: &mut SimPlant,
     law: &mut FiveBarLaw,
 ) -> Result<Step, SimError> {
-    let state = *plant.state();
-    let desired = config.trajectory.at(state.t_s);
+    // What the sensors read (the true state when they are off, as in the
+    // paper's presets), exactly as the sim bridge reads it.
+    let m = plant.measure();
+    let desired = config.trajectory.at(m.time_s);
     let meas = Measurement {
-        t_s: state.t_s,
-        q: state.q,
-        dq: state.dq,
-        lambda: state.lambda,
+        t_s: m.time_s,
+        q: Vector2::new(m.q_rad[0], m.q_rad[1]),
+        dq: Vector2::new(m.dq_rad_s[0], m.dq_rad_s[1]),
+        lambda: Vector1::new(m.contact_force_n),
     };
     let out = law.update(&meas, &desired)?;
     plant.step(&out.u)?;

@@ -131,6 +131,20 @@ fn control_cycle_does_not_allocate() {
     assert!(plant.in_contact(), "the push reached the wall");
     assert_eq!(n, 0, "compliant wall: {n} allocations in {CYCLES} samples");
 
+    // Every sensor on, in the closed loop.
+    let config = Config::from_toml(
+        "[plant.sensors]\nforce_noise_sigma_n = 0.05\nforce_resolution_n = 0.003125\nencoder_counts_per_rev = 131072\nvelocity = \"differenced\"\n",
+    )
+    .expect("config");
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
+    let n = allocations_in(|| {
+        for _ in 0..CYCLES {
+            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
+        }
+    });
+    assert_eq!(n, 0, "sensors on: {n} allocations in {CYCLES} cycles");
+
     for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
         for nn in [true, false] {
             let n = allocations_per_run(preset, nn);

@@ -7,6 +7,7 @@
 //! construction. Entries outside the configured corner stay exactly zero.
 
 use nalgebra::{SMatrix, SVector};
+use nncomp_core::random::SplitMix64;
 use serde::{Deserialize, Serialize};
 
 /// Most inputs the network accepts (capacity of the storage).
@@ -301,24 +302,5 @@ impl<const N: usize> Compensator<N> {
             (f[h], f_prime[h]) = self.spec.activation.eval(theta);
         }
         (f, f_prime)
-    }
-}
-
-/// SplitMix64 (Steele, Lea and Flood 2014): a tiny, portable generator, so
-/// that a seed gives the same weights on every platform and every release.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)` with 53 random bits.
-    fn next_unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 }

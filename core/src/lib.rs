@@ -12,10 +12,12 @@
 //! transport    iceoryx2 ports per role; the allocation-free service flavour
 //! rt           clock, deadlines, histograms, process set-up, signals
 //! settings     [run], the shared range checks, ConfigError
+//! random       the seeded generator (NN weights, sensor noise)
 //! cli          (feature `cli`) experiment files, logging, common arguments
 //! ```
 
 pub mod model;
+pub mod random;
 pub mod rt;
 pub mod settings;
 pub mod task_space;

@@ -15,6 +15,7 @@ use nncomp_core::settings::{
 
 use crate::mock::MockConfig;
 use crate::sim::contact::{ContactConfig, ContactModel};
+use crate::sim::sensors::SensorConfig;
 
 /// Who owns the clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -77,6 +78,8 @@ pub struct PlantConfig {
     pub initial_gap_m: f64,
     /// The wall model (`[plant.contact]`): rigid (default) or compliant.
     pub contact: ContactConfig,
+    /// The simulated sensors (`[plant.sensors]`), all off by default.
+    pub sensors: SensorConfig,
     /// True dynamics, eq. (43). Default the paper's robot with Coriolis
     /// coefficient 0.467; 0.476 is the printed eq. (44).
     pub dynamics: FiveBarDynamics,
@@ -114,6 +117,7 @@ impl Default for PlantConfig {
             initial_position_m: 0.35,
             initial_gap_m: 0.0,
             contact: ContactConfig::default(),
+            sensors: SensorConfig::default(),
             dynamics: FiveBarDynamics::PAPER,
             clock: Clocking::Follow,
             torque_limit_nm: 50.0,
@@ -158,6 +162,7 @@ impl PlantConfig {
         )?;
         validate_dynamics(&self.dynamics, &DYNAMICS_KEYS)?;
         self.contact.validate()?;
+        self.sensors.validate()?;
         let rigid = self.contact.model == ContactModel::Rigid;
         check(
             "plant.initial_gap_m",

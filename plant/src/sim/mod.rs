@@ -12,6 +12,7 @@
 pub mod compliant;
 pub mod contact;
 pub mod integrator;
+pub mod sensors;
 
 use nalgebra::{Vector1, Vector2};
 
@@ -24,6 +25,7 @@ use crate::settings::PlantConfig;
 use compliant::CompliantPlant;
 use contact::ContactModel;
 use integrator::{ConstrainedPlant, PlantFault, PlantState};
+use sensors::Sensors;
 
 /// The paper's plant: the true five-bar on the rigid wall.
 pub type FiveBarPlant = ConstrainedPlant<FiveBarDynamics, FiveBarKinematics, 2, 1, 1>;
@@ -31,70 +33,92 @@ pub type FiveBarPlant = ConstrainedPlant<FiveBarDynamics, FiveBarKinematics, 2, 
 /// The true five-bar against a compliant wall.
 pub type CompliantFiveBar = CompliantPlant<FiveBarDynamics, FiveBarKinematics, 2, 1>;
 
-/// The simulated five-bar with the wall model of `[plant.contact]`.
+/// The wall model of `[plant.contact]` and its integrator.
 #[derive(Debug, Clone)]
-pub enum SimPlant {
+pub enum Wall {
     /// The rigid, bilateral wall (eqs. 2-6): always in contact.
     Rigid(FiveBarPlant),
     /// A compliant, unilateral wall.
     Compliant(CompliantFiveBar),
 }
 
+/// The simulated five-bar: its physics against the configured wall, and
+/// the sensors that read it (`[plant.sensors]`).
+#[derive(Debug, Clone)]
+pub struct SimPlant {
+    wall: Wall,
+    sensors: Sensors,
+}
+
 impl SimPlant {
-    /// The state and force reading at the current sample instant.
+    /// A simulated robot of `wall` read by `sensors`.
+    pub fn new(wall: Wall, sensors: Sensors) -> Self {
+        Self { wall, sensors }
+    }
+
+    /// The true state and contact force at the current sample instant.
     pub fn state(&self) -> &PlantState<2, 1> {
-        match self {
-            Self::Rigid(p) => p.state(),
-            Self::Compliant(p) => p.state(),
+        match &self.wall {
+            Wall::Rigid(p) => p.state(),
+            Wall::Compliant(p) => p.state(),
         }
+    }
+
+    /// What the sensors report at the current sample instant; call once per
+    /// sample (noise and the velocity estimate have memory). With the
+    /// sensors off it is the true state, bit for bit. Real-time safe.
+    pub fn measure(&mut self) -> Measured {
+        let in_contact = self.in_contact();
+        let state = *self.state();
+        self.sensors.measure(&state, in_contact)
     }
 
     /// Advances one sample under the held torque `u`. Real-time safe.
     pub fn step(&mut self, u: &Vector2<f64>) -> Result<&PlantState<2, 1>, PlantFault> {
-        match self {
-            Self::Rigid(p) => p.step(u),
-            Self::Compliant(p) => p.step(u),
+        match &mut self.wall {
+            Wall::Rigid(p) => p.step(u),
+            Wall::Compliant(p) => p.step(u),
         }
     }
 
     /// Whether the end effector touches the wall.
     pub fn in_contact(&self) -> bool {
-        match self {
-            Self::Rigid(_) => true,
-            Self::Compliant(p) => p.in_contact(),
+        match &self.wall {
+            Wall::Rigid(_) => true,
+            Wall::Compliant(p) => p.in_contact(),
         }
     }
 
     /// The true dynamics.
     pub fn dynamics(&self) -> &FiveBarDynamics {
-        match self {
-            Self::Rigid(p) => p.dynamics(),
-            Self::Compliant(p) => p.dynamics(),
+        match &self.wall {
+            Wall::Rigid(p) => p.dynamics(),
+            Wall::Compliant(p) => p.dynamics(),
         }
     }
 
     /// The kinematics of the wall.
     pub fn kinematics(&self) -> &FiveBarKinematics {
-        match self {
-            Self::Rigid(p) => p.kinematics(),
-            Self::Compliant(p) => p.kinematics(),
+        match &self.wall {
+            Wall::Rigid(p) => p.kinematics(),
+            Wall::Compliant(p) => p.kinematics(),
         }
     }
 
     /// Kinetic energy, J.
     pub fn kinetic_energy(&self) -> f64 {
-        match self {
-            Self::Rigid(p) => p.kinetic_energy(),
-            Self::Compliant(p) => p.kinetic_energy(),
+        match &self.wall {
+            Wall::Rigid(p) => p.kinetic_energy(),
+            Wall::Compliant(p) => p.kinetic_energy(),
         }
     }
 
     /// Overwrites position and velocity (the rigid wall projects them onto
     /// the constraint), keeping time; for tests.
     pub fn set_motion(&mut self, q: Vector2<f64>, dq: Vector2<f64>) {
-        match self {
-            Self::Rigid(p) => p.set_motion(q, dq),
-            Self::Compliant(p) => p.set_motion(q, dq),
+        match &mut self.wall {
+            Wall::Rigid(p) => p.set_motion(q, dq),
+            Wall::Compliant(p) => p.set_motion(q, dq),
         }
     }
 }
@@ -130,15 +154,15 @@ pub fn initial_configuration_off_wall(
 pub fn plant(plant: &PlantConfig, robot: &FiveBarKinematics, run: &RunConfig) -> SimPlant {
     let q0 = initial_configuration_off_wall(robot, plant.initial_position_m, plant.initial_gap_m)
         .expect("validated config has a reachable start");
-    match plant.contact.model {
-        ContactModel::Rigid => SimPlant::Rigid(ConstrainedPlant::new(
+    let wall = match plant.contact.model {
+        ContactModel::Rigid => Wall::Rigid(ConstrainedPlant::new(
             plant.dynamics,
             *robot,
             run.sample_period_s,
             plant.substeps,
             q0,
         )),
-        ContactModel::Compliant => SimPlant::Compliant(CompliantPlant::new(
+        ContactModel::Compliant => Wall::Compliant(CompliantPlant::new(
             plant.dynamics,
             *robot,
             plant.contact.law(),
@@ -146,7 +170,8 @@ pub fn plant(plant: &PlantConfig, robot: &FiveBarKinematics, run: &RunConfig) ->
             plant.substeps,
             q0,
         )),
-    }
+    };
+    SimPlant::new(wall, Sensors::new(plant.sensors, run.sample_period_s))
 }
 
 /// The simulated five-bar as a bridge.
@@ -171,17 +196,10 @@ impl Bridge for SimBridge {
         "sim"
     }
 
-    /// The state and the force sensor at the current sample instant (the
+    /// What the simulated sensors read at the current sample instant (the
     /// rigid wall: always in contact).
     fn read(&mut self) -> Result<Measured, Fault> {
-        let s = self.plant.state();
-        Ok(Measured {
-            time_s: s.t_s,
-            q_rad: [s.q[0], s.q[1]],
-            dq_rad_s: [s.dq[0], s.dq[1]],
-            contact_force_n: s.lambda[0],
-            in_contact: self.plant.in_contact(),
-        })
+        Ok(self.plant.measure())
     }
 
     /// Integrates one sample under `torque_nm` held constant. Real-time
