@@ -131,9 +131,9 @@ fn control_cycle_does_not_allocate() {
     assert!(plant.in_contact(), "the push reached the wall");
     assert_eq!(n, 0, "compliant wall: {n} allocations in {CYCLES} samples");
 
-    // Every sensor on, in the closed loop.
+    // Every sensor, filter and the rate limit on, in the closed loop.
     let config = Config::from_toml(
-        "[plant.sensors]\nforce_noise_sigma_n = 0.05\nforce_resolution_n = 0.003125\nencoder_counts_per_rev = 131072\nvelocity = \"differenced\"\n",
+        "[plant.sensors]\nforce_noise_sigma_n = 0.05\nforce_resolution_n = 0.003125\nencoder_counts_per_rev = 131072\nvelocity = \"differenced\"\n[controller]\ntorque_rate_limit_nm_per_s = 1000.0\n[controller.filters]\nforce_cutoff_hz = 100.0\nvelocity_cutoff_hz = 200.0\n",
     )
     .expect("config");
     let mut plant = config.sim_plant();
@@ -143,7 +143,7 @@ fn control_cycle_does_not_allocate() {
             black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
         }
     });
-    assert_eq!(n, 0, "sensors on: {n} allocations in {CYCLES} cycles");
+    assert_eq!(n, 0, "sensors, filters and rate limit on: {n} allocations in {CYCLES} cycles");
 
     for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
         for nn in [true, false] {

@@ -6,6 +6,7 @@ use nncomp_core::settings::RunConfig;
 
 use crate::compensator::{Compensator, CompensatorSpec};
 use crate::control_law::{ControlLaw, Gains, Guards};
+use crate::filters::{low_pass_gain, LowPass, RateLimit, Shaping};
 use crate::settings::ControllerConfig;
 
 /// The paper's controller: nominal five-bar dynamics, exact kinematics.
@@ -49,4 +50,17 @@ pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunCon
         max_position_error_m: c.max_position_error_m,
         min_jacobian_det: c.min_jacobian_det,
     })
+    .with_shaping(shaping(c, run))
+}
+
+/// The measurement filters and the torque-rate limit of `c` (all off by
+/// default).
+pub fn shaping(c: &ControllerConfig, run: &RunConfig) -> Shaping<2, 1> {
+    let t = run.sample_period_s;
+    Shaping {
+        force: low_pass_gain(c.filters.force_cutoff_hz, t).map(LowPass::new),
+        velocity: low_pass_gain(c.filters.velocity_cutoff_hz, t).map(LowPass::new),
+        rate: (c.torque_rate_limit_nm_per_s > 0.0)
+            .then(|| RateLimit::new(c.torque_rate_limit_nm_per_s, t)),
+    }
 }

@@ -10,6 +10,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 use crate::compensator::{Compensator, FreezeReason, MAX_INPUTS};
+use crate::filters::Shaping;
 use nncomp_core::model::{determinant, ConstraintKinematics, RobotDynamics};
 use nncomp_core::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
 use nncomp_core::trajectory::Desired;
@@ -176,6 +177,11 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     /// Last `MAX_TAPS` values of `r_pr`, newest at `history[0]`.
     history: [SVector<f64, P>; MAX_TAPS],
     started: bool,
+    /// Measurement filters and torque-rate limit (off: the paper's law).
+    shaping: Shaping<N, M>,
+    /// Hold the force integral this sample (anti-windup): the torque was
+    /// held back by the rate limit, or the plant reported it clipped.
+    hold_integral: bool,
 }
 
 impl<D, K, const N: usize, const M: usize, const P: usize> ControlLaw<D, K, N, M, P>
@@ -208,6 +214,23 @@ where
             r_pr: SVector::zeros(),
             history: [SVector::zeros(); MAX_TAPS],
             started: false,
+            shaping: Shaping::NONE,
+            hold_integral: false,
+        }
+    }
+
+    /// The same law with measurement filters and a torque-rate limit.
+    pub fn with_shaping(mut self, shaping: Shaping<N, M>) -> Self {
+        self.shaping = shaping;
+        self
+    }
+
+    /// The plant reported the last torque clipped (`TORQUE_SATURATED`): the
+    /// next sample holds the force integral (anti-windup). Has an effect
+    /// only when the shaping is on, so the paper's law stays unchanged.
+    pub fn note_saturated(&mut self, saturated: bool) {
+        if self.shaping.is_on() {
+            self.hold_integral |= saturated;
         }
     }
 
@@ -227,6 +250,8 @@ where
     /// came back). With `keep_weights` the NN keeps what it learned;
     /// otherwise it is rebuilt with its initial weights.
     pub fn reset(&mut self, keep_weights: bool) {
+        self.shaping.reset();
+        self.hold_integral = false;
         self.e_f = SVector::zeros();
         self.r_pr = SVector::zeros();
         self.history = [SVector::zeros(); MAX_TAPS];
@@ -276,6 +301,12 @@ where
     /// `Q`, `J` from the exact kinematics. The NN output `v` uses the weights
     /// from before this sample; then the weights learn from `e = Q E2^T s`.
     ///
+    /// With [`Shaping`] on (`crate::filters`; off by default) the measured
+    /// force and velocity are low-passed first, `u` is rate-limited last,
+    /// and eq. (25) is held for a sample after the limit or the plant's
+    /// clipping held the torque back (anti-windup): a deviation from the
+    /// paper, for noisy sensors and drives with a torque-rate limit.
+    ///
     /// Real-time safe: no allocation, no I/O, no locks.
     pub fn update(
         &mut self,
@@ -292,6 +323,20 @@ where
         if !finite {
             return Err(ControlFault::NonFiniteMeasurement { t_s: meas.t_s });
         }
+        let filtered;
+        let meas = if self.shaping.is_on() {
+            let mut m = *meas;
+            if let Some(f) = self.shaping.force.as_mut() {
+                m.lambda = f.apply(&m.lambda);
+            }
+            if let Some(f) = self.shaping.velocity.as_mut() {
+                m.dq = f.apply(&m.dq);
+            }
+            filtered = m;
+            &filtered
+        } else {
+            meas
+        };
         let t = self.sample_period_s;
         let frame = TaskFrame::<N, M, P>::new(&self.kinematics, &meas.q, &meas.dq)?;
         let lambda1 = SMatrix::<f64, P, P>::identity() * self.gains.lambda1;
@@ -314,7 +359,11 @@ where
             });
         }
         let force_error = meas.lambda - desired.lambda_d;
-        let e_f = self.e_f + force_error * t;
+        let e_f = if self.hold_integral {
+            self.e_f
+        } else {
+            self.e_f + force_error * t
+        };
         let dr_pr = desired.dr_pd - lambda1 * e_p - lambda2 * e_f;
         let s = frame.dr_p - dr_pr;
         let ddr_pr =
@@ -351,6 +400,12 @@ where
         u += v;
         if u.iter().any(|x| !x.is_finite()) {
             return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
+        }
+        self.hold_integral = false;
+        if let Some(rate) = self.shaping.rate.as_mut() {
+            let (limited, held_back) = rate.apply(&u);
+            u = limited;
+            self.hold_integral = held_back;
         }
 
         self.e_f = e_f;

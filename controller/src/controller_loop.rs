@@ -679,6 +679,10 @@ impl<C: Clock> ControllerLoop<C> {
             // The plant refused the last command and applied its safe torque.
             self.counters.commands_refused += 1;
         }
+        // The plant clipped the last torque: hold the force integral
+        // (anti-windup, when the law's shaping is on).
+        self.law
+            .note_saturated(state.flags & nncomp_core::wire::state_flags::TORQUE_SATURATED != 0);
         if state.flags & nncomp_core::wire::state_flags::BRIDGE_ERROR != 0 {
             // The plant's bridge had a transient fault before this state.
             self.counters.plant_bridge_faults += 1;

@@ -6,6 +6,7 @@
 //! settings         [controller] and its validation
 //! build            [controller] -> the five-bar's control law
 //! tracking         error statistics of a run, constant space
+//! filters          measurement low-pass, torque-rate limit, anti-windup
 //! plausibility     which measurements the controller refuses to use
 //! controller_loop  lockstep and real-time loops over the transport
 //! report, cli      (feature `cli`) tables, CSV, the nncomp-controller command line
@@ -20,6 +21,7 @@ pub mod build;
 pub mod compensator;
 pub mod control_law;
 pub mod controller_loop;
+pub mod filters;
 pub mod plausibility;
 pub mod settings;
 pub mod tracking;

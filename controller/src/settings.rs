@@ -106,8 +106,26 @@ pub struct ControllerConfig {
     /// Implausible states in a row after which the controller stops (safe
     /// torque, exit 1). Default 50. Range [1, 100000].
     pub implausible_states_to_fault: u32,
+    /// Largest change of each joint's torque, N m/s (libfranka's limit is
+    /// 1000); 0 = off (default). Range >= 0.
+    pub torque_rate_limit_nm_per_s: f64,
+    /// Low-pass filters of the measurements (`[controller.filters]`).
+    pub filters: FilterConfig,
     /// Real-time set-up of the controller process.
     pub realtime: RealtimeConfig,
+}
+
+/// `[controller.filters]`: first-order low-passes of the measurements
+/// before the law (libfranka's gain, `crate::filters`); 0 = off.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterConfig {
+    /// Cutoff of the contact-force low-pass, Hz (libfranka's default is
+    /// 100); 0 = off (default). Range [0, 1/(2T)).
+    pub force_cutoff_hz: f64,
+    /// Cutoff of the joint-velocity low-pass, Hz; 0 = off (default).
+    /// Range [0, 1/(2T)).
+    pub velocity_cutoff_hz: f64,
 }
 
 impl Default for ControllerConfig {
@@ -131,6 +149,8 @@ impl Default for ControllerConfig {
             max_constraint_error_m: 0.001,
             max_joint_velocity_rad_s: 20.0,
             implausible_states_to_fault: 50,
+            torque_rate_limit_nm_per_s: 0.0,
+            filters: FilterConfig::default(),
             realtime: RealtimeConfig::default(),
         }
     }
@@ -238,6 +258,30 @@ impl ControllerConfig {
             "controller.max_joint_velocity_rad_s",
             c.max_joint_velocity_rad_s,
             c.max_joint_velocity_rad_s >= 0.0 && c.max_joint_velocity_rad_s.is_finite(),
+            "must be >= 0",
+        )?;
+        let nyquist = 0.5 / run.sample_period_s;
+        for (key, hz) in [
+            (
+                "controller.filters.force_cutoff_hz",
+                c.filters.force_cutoff_hz,
+            ),
+            (
+                "controller.filters.velocity_cutoff_hz",
+                c.filters.velocity_cutoff_hz,
+            ),
+        ] {
+            check(
+                key,
+                hz,
+                hz >= 0.0 && hz < nyquist,
+                &format!("must be in [0, 1/(2T) = {nyquist})"),
+            )?;
+        }
+        check(
+            "controller.torque_rate_limit_nm_per_s",
+            c.torque_rate_limit_nm_per_s,
+            c.torque_rate_limit_nm_per_s >= 0.0 && c.torque_rate_limit_nm_per_s.is_finite(),
             "must be >= 0",
         )?;
         check(

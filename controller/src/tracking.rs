@@ -26,7 +26,8 @@ pub struct Sample {
     pub lambda_d: f64,
     /// Position error in m.
     pub e_p: f64,
-    /// Force error `lambda - lambda_d` in N.
+    /// Force error `lambda - lambda_d` in N, of the measured force (not of
+    /// the low-passed force the law may use).
     pub force_error: f64,
     /// Filtered error `s` in m/s.
     pub s: f64,
@@ -159,7 +160,8 @@ impl Tracker {
             lambda,
             lambda_d: desired.lambda_d[0],
             e_p: out.e_p[0],
-            force_error: out.force_error[0],
+            // The measured force's error (the law's own may be filtered).
+            force_error: lambda - desired.lambda_d[0],
             s: out.s[0],
             v1: out.v[0],
             v2: out.v[1],
