@@ -143,7 +143,10 @@ fn control_cycle_does_not_allocate() {
             black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
         }
     });
-    assert_eq!(n, 0, "sensors, filters and rate limit on: {n} allocations in {CYCLES} cycles");
+    assert_eq!(
+        n, 0,
+        "sensors, filters and rate limit on: {n} allocations in {CYCLES} cycles"
+    );
 
     for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
         for nn in [true, false] {
