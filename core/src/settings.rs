@@ -221,6 +221,24 @@ pub fn validate_trajectory(t: &SineTrajectory, run: &RunConfig) -> Result<(), Co
         t.force_n,
         t.force_n.is_finite(),
         "must be finite",
+    )?;
+    check(
+        "trajectory.force_ramp_s",
+        t.force_ramp_s,
+        t.force_ramp_s > 0.0 && t.force_ramp_s.is_finite(),
+        "must be > 0",
+    )?;
+    check(
+        "trajectory.force_amplitude_n",
+        t.force_amplitude_n,
+        t.force_amplitude_n.is_finite(),
+        "must be finite",
+    )?;
+    check(
+        "trajectory.force_frequency_hz",
+        t.force_frequency_hz,
+        t.force_frequency_hz >= 0.0 && t.force_frequency_hz < 0.5 / run.sample_period_s,
+        "must be in [0, Nyquist)",
     )
 }
 

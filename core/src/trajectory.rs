@@ -20,9 +20,22 @@ pub struct Desired<const P: usize, const M: usize> {
     pub lambda_d: SVector<f64, M>,
 }
 
-/// `r_pd(t) = offset - amplitude sin(2 pi frequency t)`, constant
-/// `lambda_d = force`. The paper's values are the [`Default`]: offset 0.35 m,
-/// amplitude 0.25 m, 0.25 Hz (`0.5 pi` rad/s), 10 N.
+/// How the desired contact force runs over time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceProfile {
+    /// `lambda_d = force_n` (the paper's).
+    #[default]
+    Constant,
+    /// From 0 to `force_n` over `force_ramp_s`, then constant.
+    Ramp,
+    /// `force_n + force_amplitude_n sin(2 pi force_frequency_hz t)`.
+    Sine,
+}
+
+/// `r_pd(t) = offset - amplitude sin(2 pi frequency t)`, and `lambda_d` by
+/// [`ForceProfile`]. The paper's values are the [`Default`]: offset 0.35 m,
+/// amplitude 0.25 m, 0.25 Hz (`0.5 pi` rad/s), a constant 10 N.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SineTrajectory {
@@ -33,8 +46,16 @@ pub struct SineTrajectory {
     /// Frequency in Hz.
     pub frequency_hz: f64,
     /// Desired contact force `lambda_d` in N (see docs/REPRODUCTION.md for
-    /// the sign convention).
+    /// the sign convention); the ramp's end and the sine's mean.
     pub force_n: f64,
+    /// `constant` (default), `ramp` or `sine`.
+    pub force_profile: ForceProfile,
+    /// Ramp: seconds from 0 N to `force_n`. Default 1.
+    pub force_ramp_s: f64,
+    /// Sine: amplitude, N. Default 0.
+    pub force_amplitude_n: f64,
+    /// Sine: frequency, Hz. Default 0.
+    pub force_frequency_hz: f64,
 }
 
 impl Default for SineTrajectory {
@@ -44,6 +65,10 @@ impl Default for SineTrajectory {
             amplitude_m: 0.25,
             frequency_hz: 0.25,
             force_n: 10.0,
+            force_profile: ForceProfile::Constant,
+            force_ramp_s: 1.0,
+            force_amplitude_n: 0.0,
+            force_frequency_hz: 0.0,
         }
     }
 }
@@ -58,7 +83,41 @@ impl SineTrajectory {
             r_pd: Vector1::new(self.offset_m - self.amplitude_m * sin),
             dr_pd: Vector1::new(-self.amplitude_m * w * cos),
             ddr_pd: Vector1::new(self.amplitude_m * w * w * sin),
-            lambda_d: Vector1::new(self.force_n),
+            lambda_d: Vector1::new(self.force_at(t_s)),
         }
+    }
+
+    /// The desired contact force at `t_s`, N.
+    #[inline]
+    pub fn force_at(&self, t_s: f64) -> f64 {
+        match self.force_profile {
+            ForceProfile::Constant => self.force_n,
+            ForceProfile::Ramp => self.force_n * (t_s / self.force_ramp_s).clamp(0.0, 1.0),
+            ForceProfile::Sine => {
+                self.force_n + self.force_amplitude_n * (TAU * self.force_frequency_hz * t_s).sin()
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_force_profile_runs_as_documented() {
+        let mut t = SineTrajectory::default();
+        assert_eq!(t.force_at(3.0), 10.0);
+        t.force_profile = ForceProfile::Ramp;
+        t.force_ramp_s = 2.0;
+        assert_eq!(t.force_at(0.0), 0.0);
+        assert_eq!(t.force_at(1.0), 5.0);
+        assert_eq!(t.force_at(5.0), 10.0);
+        t.force_profile = ForceProfile::Sine;
+        t.force_amplitude_n = 2.0;
+        t.force_frequency_hz = 0.5;
+        assert!((t.force_at(0.5) - 12.0).abs() < 1e-12);
+        assert!((t.force_at(1.5) - 8.0).abs() < 1e-12);
+        assert_eq!(t.at(0.5).lambda_d[0], t.force_at(0.5));
     }
 }
