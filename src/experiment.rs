@@ -301,6 +301,19 @@ mod tests {
     }
 
     #[test]
+    fn force_steps_out_of_time_order_are_refused() {
+        let err = Config::from_toml(
+            "[trajectory]\nforce_profile = \"steps\"\nforce_steps = [[2.0, 0.0], [1.0, 5.0]]\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("trajectory.force_steps") && err.contains("time order"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn defaults_are_the_paper_values() {
         let c = Config::default();
         assert_eq!(c.plant.dynamics.coriolis, 0.467);

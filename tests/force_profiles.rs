@@ -40,6 +40,15 @@ fn each_profile_is_followed_without_a_torque_jump() {
         t.force_amplitude_n = 2.0;
         t.force_frequency_hz = 0.5;
     };
+    // Down to 0 N at 2 s and back at 4 s: followed again by [6, 12] s (a
+    // step asks for a torque step, so its jump is not bounded here).
+    let steps = |t: &mut SineTrajectory| {
+        t.force_profile = ForceProfile::Steps;
+        t.force_steps = vec![[2.0, 0.0], [4.0, 10.0]];
+    };
+    let (late, all, step) = run(steps);
+    eprintln!("steps 10-0-10 N: force error rms {late:.4} N over [6, 12] s, {all:.4} N over the run; largest torque step {step:.4} N m");
+    assert!(late < 0.5, "steps: {late} N");
     for (name, (late, all, step)) in [("ramp 2 s", run(ramp)), ("sine 2 N, 0.5 Hz", run(sine))] {
         eprintln!("{name}: force error rms {late:.4} N over [6, 12] s, {all:.4} N over the run; largest torque step {step:.4} N m");
         assert!(late < 0.5, "{name}: {late} N");

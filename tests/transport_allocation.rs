@@ -147,7 +147,7 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
     }
     let mut controller = ControllerLoop::new(
         &config.run,
-        config.trajectory,
+        config.trajectory.clone(),
         config.control_law(),
         controller_ports,
         settings,

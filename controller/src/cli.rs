@@ -222,7 +222,8 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
     let realtime = process::apply(&config.controller.realtime);
     tracing::info!(instance = %args.common.instance, mode = ?mode, cycles = settings.cycles, "controller running");
     let law = build::control_law(&config.controller, &config.robot, &config.run);
-    let controller = ControllerLoop::new(&config.run, config.trajectory, law, ports, settings);
+    let controller =
+        ControllerLoop::new(&config.run, config.trajectory.clone(), law, ports, settings);
     let (report, result) = controller.run(&stop, &args.common.preset);
     if let Err(e) = &result {
         tracing::error!(error = %e, "controller stopped early; the safe command was sent");

@@ -239,6 +239,18 @@ pub fn validate_trajectory(t: &SineTrajectory, run: &RunConfig) -> Result<(), Co
         t.force_frequency_hz,
         t.force_frequency_hz >= 0.0 && t.force_frequency_hz < 0.5 / run.sample_period_s,
         "must be in [0, Nyquist)",
+    )?;
+    let steps = &t.force_steps;
+    check(
+        "trajectory.force_steps",
+        format!("{steps:?}"),
+        steps.len() <= crate::trajectory::MAX_FORCE_STEPS
+            && steps.iter().all(|[at, f]| at.is_finite() && f.is_finite())
+            && steps.windows(2).all(|w| w[0][0] <= w[1][0]),
+        &format!(
+            "must be at most {} finite [t_s, force_n] pairs in time order",
+            crate::trajectory::MAX_FORCE_STEPS
+        ),
     )
 }
 

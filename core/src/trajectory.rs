@@ -31,12 +31,18 @@ pub enum ForceProfile {
     Ramp,
     /// `force_n + force_amplitude_n sin(2 pi force_frequency_hz t)`.
     Sine,
+    /// Piecewise constant: `force_n` until the first of `force_steps`
+    /// (`[t_s, force_n]` pairs in time order), then each step's force.
+    Steps,
 }
+
+/// Most entries of `trajectory.force_steps`.
+pub const MAX_FORCE_STEPS: usize = 64;
 
 /// `r_pd(t) = offset - amplitude sin(2 pi frequency t)`, and `lambda_d` by
 /// [`ForceProfile`]. The paper's values are the [`Default`]: offset 0.35 m,
 /// amplitude 0.25 m, 0.25 Hz (`0.5 pi` rad/s), a constant 10 N.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SineTrajectory {
     /// Offset of the position along the wall in m.
@@ -56,6 +62,9 @@ pub struct SineTrajectory {
     pub force_amplitude_n: f64,
     /// Sine: frequency, Hz. Default 0.
     pub force_frequency_hz: f64,
+    /// Steps: `[t_s, force_n]` pairs in time order, at most
+    /// [`MAX_FORCE_STEPS`]. Default none.
+    pub force_steps: Vec<[f64; 2]>,
 }
 
 impl Default for SineTrajectory {
@@ -69,6 +78,7 @@ impl Default for SineTrajectory {
             force_ramp_s: 1.0,
             force_amplitude_n: 0.0,
             force_frequency_hz: 0.0,
+            force_steps: Vec::new(),
         }
     }
 }
@@ -96,6 +106,12 @@ impl SineTrajectory {
             ForceProfile::Sine => {
                 self.force_n + self.force_amplitude_n * (TAU * self.force_frequency_hz * t_s).sin()
             }
+            ForceProfile::Steps => self
+                .force_steps
+                .iter()
+                .take_while(|[at, _]| *at <= t_s)
+                .last()
+                .map_or(self.force_n, |[_, f]| *f),
         }
     }
 }
@@ -119,5 +135,11 @@ mod tests {
         assert!((t.force_at(0.5) - 12.0).abs() < 1e-12);
         assert!((t.force_at(1.5) - 8.0).abs() < 1e-12);
         assert_eq!(t.at(0.5).lambda_d[0], t.force_at(0.5));
+        t.force_profile = ForceProfile::Steps;
+        t.force_steps = vec![[2.0, 0.0], [4.0, 10.0]];
+        assert_eq!(t.force_at(1.999), 10.0, "force_n before the first step");
+        assert_eq!(t.force_at(2.0), 0.0);
+        assert_eq!(t.force_at(3.0), 0.0);
+        assert_eq!(t.force_at(4.5), 10.0);
     }
 }
