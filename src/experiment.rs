@@ -53,7 +53,8 @@ impl Config {
 
     /// Preset `name` with the file at `overlay` (if any) on top, validated.
     pub fn layered(name: &str, overlay: Option<&Path>) -> Result<Self, ConfigError> {
-        let config: Self = files::load_layers(name, overlay)?;
+        let mut config: Self = files::load_layers(name, overlay)?;
+        config.trajectory.load_waypoints()?;
         config.validate()?;
         Ok(config)
     }
@@ -71,6 +72,7 @@ impl Config {
         window_from_s: f64,
     ) -> Result<Self, ConfigError> {
         let mut config: Self = files::load_layers(name, overlay)?;
+        config.trajectory.load_waypoints()?;
         if let Some(d) = duration_s {
             config.run.duration_s = d;
         }
@@ -85,7 +87,8 @@ impl Config {
     /// Parses one complete TOML text (missing keys take their defaults) and
     /// validates it.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let config: Self = files::from_toml_text(text)?;
+        let mut config: Self = files::from_toml_text(text)?;
+        config.trajectory.load_waypoints()?;
         config.validate()?;
         Ok(config)
     }

@@ -88,6 +88,7 @@ impl ControllerFile {
         window_from_s: f64,
     ) -> Result<Self, ConfigError> {
         let mut file: Self = shared::load_layers(name, overlay)?;
+        file.trajectory.load_waypoints()?;
         if let Some(d) = duration_s {
             file.run.duration_s = d;
         }

@@ -7,7 +7,7 @@
 //! ```text
 //! model        robots behind traits; the five-bar and its wall   (eqs. 1-9, 43-48)
 //! task_space   Q, dQ/dt, Mbar, Cbar, gbar, E1/E2                  (eqs. 10-21)
-//! trajectory   desired position and force over time
+//! trajectory   desired position and force over time; spline: waypoints (C2)
 //! wire         repr(C) payloads, flags, names: the contract (docs/CONTRACT.md)
 //! transport    iceoryx2 ports per role; the allocation-free service flavour
 //! rt           clock, deadlines, histograms, process set-up, signals
@@ -20,6 +20,7 @@ pub mod model;
 pub mod random;
 pub mod rt;
 pub mod settings;
+pub mod spline;
 pub mod task_space;
 pub mod trajectory;
 pub mod transport;

@@ -6,6 +6,9 @@ use std::f64::consts::TAU;
 use nalgebra::{SVector, Vector1};
 use serde::{Deserialize, Serialize};
 
+use crate::settings::ConfigError;
+use crate::spline::CubicSpline;
+
 /// Desired task position, its first two derivatives and the desired contact
 /// force at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,6 +68,16 @@ pub struct SineTrajectory {
     /// Steps: `[t_s, force_n]` pairs in time order, at most
     /// [`MAX_FORCE_STEPS`]. Default none.
     pub force_steps: Vec<[f64; 2]>,
+    /// A CSV file of waypoints (header `t_s,r_pd_m`) for the position
+    /// instead of the sine: a natural cubic spline through them, position,
+    /// velocity and acceleration continuous; held at the last waypoint
+    /// after it. Relative paths are relative to the working directory.
+    /// Default none.
+    pub waypoints_csv: Option<String>,
+    /// The spline of `waypoints_csv`, once loaded
+    /// ([`SineTrajectory::load_waypoints`]).
+    #[serde(skip)]
+    pub waypoints: Option<CubicSpline>,
 }
 
 impl Default for SineTrajectory {
@@ -79,6 +92,8 @@ impl Default for SineTrajectory {
             force_amplitude_n: 0.0,
             force_frequency_hz: 0.0,
             force_steps: Vec::new(),
+            waypoints_csv: None,
+            waypoints: None,
         }
     }
 }
@@ -87,6 +102,15 @@ impl SineTrajectory {
     /// The desired values at time `t_s` (analytic derivatives).
     #[inline]
     pub fn at(&self, t_s: f64) -> Desired<1, 1> {
+        if let Some(spline) = &self.waypoints {
+            let (r, dr, ddr) = spline.eval(t_s);
+            return Desired {
+                r_pd: Vector1::new(r),
+                dr_pd: Vector1::new(dr),
+                ddr_pd: Vector1::new(ddr),
+                lambda_d: Vector1::new(self.force_at(t_s)),
+            };
+        }
         let w = TAU * self.frequency_hz;
         let (sin, cos) = (w * t_s).sin_cos();
         Desired {
@@ -95,6 +119,48 @@ impl SineTrajectory {
             ddr_pd: Vector1::new(self.amplitude_m * w * w * sin),
             lambda_d: Vector1::new(self.force_at(t_s)),
         }
+    }
+
+    /// Reads `waypoints_csv` (if set) and builds its spline. Not real-time:
+    /// it reads a file; called when a configuration is loaded.
+    pub fn load_waypoints(&mut self) -> Result<(), ConfigError> {
+        let Some(path) = self.waypoints_csv.clone() else {
+            self.waypoints = None;
+            return Ok(());
+        };
+        let bad = |why: String| ConfigError::OutOfRange {
+            key: "trajectory.waypoints_csv",
+            value: format!("\"{path}\""),
+            expected: why,
+        };
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| bad(format!("cannot be read: {e}")))?;
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        match lines.next() {
+            Some((_, header)) if header.trim() == "t_s,r_pd_m" => {}
+            _ => return Err(bad("must start with the header `t_s,r_pd_m`".into())),
+        }
+        let mut points = Vec::new();
+        for (i, line) in lines {
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let parsed = match fields.as_slice() {
+                [t, r] => t.parse::<f64>().ok().zip(r.parse::<f64>().ok()),
+                _ => None,
+            };
+            let point = parsed.ok_or_else(|| {
+                bad(format!(
+                    "line {}: expected `t_s,r_pd_m`, found `{line}`",
+                    i + 1
+                ))
+            })?;
+            points.push(point);
+        }
+        let spline = CubicSpline::new(&points).map_err(|e| bad(e.to_string()))?;
+        self.waypoints = Some(spline);
+        Ok(())
     }
 
     /// The desired contact force at `t_s`, N.
