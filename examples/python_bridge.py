@@ -45,10 +45,13 @@ drives anything:
   COMMAND_REJECTED); to make that visible, the state of the sample it
   produced reports dq = NaN;
 - `no-echo`: last_command_sequence stays 0, so no command is ever answered.
+- `no-pairing`: every publisher's commands are judged, as before pairing.
 
-It is a minimal stand-in: it does not pair with one controller (it judges
-every publisher's commands, where nncomp-plant's runtime ignores all but the
-paired controller's, CONTRACT.md "Pairing") and it has no hold stage (the
+It pairs with one controller (CONTRACT.md "Pairing"): the publisher of the
+last applied command; other publishers' commands are ignored and counted
+(`commands_foreign`). It releases the pairing on a disabled command and,
+more simply than nncomp-plant's runtime (which asks iceoryx2 whether the
+paired node is alive), when the watchdog trips. It has no hold stage (the
 safe torque comes at the watchdog time; run `nncomp conform` against it with
 `--hold-periods 0`).
 
@@ -114,7 +117,7 @@ SAMPLE_PERIOD_NS = 1_000_000
 POLL_INTERVAL_NS = 100_000
 
 # --break modes: deliberate contract violations for tests/conform.rs.
-BREAK_MODES = ("no-watchdog", "apply-nan", "no-echo")
+BREAK_MODES = ("no-watchdog", "apply-nan", "no-echo", "no-pairing")
 
 # The fixed configuration this stand-in reports, rad.
 Q_RAD = (1.7174, 3.0663)
@@ -339,7 +342,11 @@ class Bridge:
         # last_command_sequence, so that a refused command is answered too.
         self.last_processed = 0
         self.flags = STATE_IN_CONTACT
+        # Pairing (CONTRACT.md "Pairing"): the publisher id of the controller
+        # whose command was applied last; others are ignored while set.
+        self.paired = None
         self.counts = {
+            "commands_foreign": 0,
             "commands_received": 0,
             "commands_valid": 0,
             "last_sequence": 0,
@@ -443,6 +450,7 @@ class Bridge:
         # verdict.
         self.sequence += 1
         self.publish()
+        return verdict
 
     def watchdog_expired(self, now_ns):
         """Armed, and no command applied for more than the watchdog time."""
@@ -450,6 +458,10 @@ class Bridge:
                 and now_ns - self.last_applied_ns > self.watchdog_ns)
 
     def trip(self):
+        # Simpler than nncomp-plant's runtime, which asks iceoryx2 whether
+        # the paired node is alive: a controller silent past the watchdog
+        # time is released, so that a restarted one can pair.
+        self.paired = None
         self.tripped = True
         self.flags |= STATE_WATCHDOG_TRIPPED
         self.counts["watchdog_trips"] += 1
@@ -482,9 +494,11 @@ class Bridge:
             return None
         cmd = TorqueCommand()
         ctypes.memmove(ctypes.byref(cmd), sample.payload_ptr, ctypes.sizeof(cmd))
+        # Who sent it: iceoryx2's sample header names the publisher.
+        origin = sample.header.publisher_id.value
         # Give the sample back at once: a subscriber may hold only a few.
         sample.delete()
-        return cmd
+        return cmd, origin
 
     def wait_for_command(self, timeout_ns):
         # iceoryx2 0.10 implements the timeout with SO_RCVTIMEO, which has
@@ -509,9 +523,20 @@ class Bridge:
         while not stop["now"]:
             if max_commands and self.counts["commands_received"] >= max_commands:
                 break
-            cmd = self.receive()
-            if cmd is not None:
-                self.handle(cmd)
+            got = self.receive()
+            if got is not None:
+                cmd, origin = got
+                if (self.breakage != "no-pairing" and self.paired is not None
+                        and origin != self.paired):
+                    # Another controller's command while paired: ignored
+                    # entirely (no sample, no answer), only counted.
+                    self.counts["commands_foreign"] += 1
+                    continue
+                verdict = self.handle(cmd)
+                if verdict == "applied":
+                    self.paired = origin
+                elif verdict == "disabled":
+                    self.paired = None
                 last_publish_ns = monotonic_ns()
                 continue
             now = monotonic_ns()

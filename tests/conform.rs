@@ -34,7 +34,7 @@ const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 const PYTHON: [&str; 2] = ["--hold-periods", "0"];
 
 /// Every check, in the order the report lists them.
-const CHECKS: [&str; 14] = [
+const CHECKS: [&str; 15] = [
     "services",
     "plant_node",
     "first_state",
@@ -46,6 +46,7 @@ const CHECKS: [&str; 14] = [
     "ignores_stale",
     "ignores_wrong_magic",
     "ignores_wrong_version",
+    "ignores_foreign_publisher",
     "watchdog",
     "disabled_command",
     "controller_restart",
@@ -350,6 +351,24 @@ fn conform_fails_the_watchdog_check_against_a_bridge_without_watchdog() {
         .as_str()
         .unwrap_or_default();
     assert!(detail.contains("never tripped"), "{detail}");
+}
+
+#[test]
+fn conform_fails_the_pairing_check_against_a_bridge_that_does_not_pair() {
+    let test = "conform_fails_the_pairing_check_against_a_bridge_that_does_not_pair";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("nopair");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "no-pairing"]);
+    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
+    assert_fails(code, &report, "ignores_foreign_publisher", &conform);
+    let detail = check(&report, "ignores_foreign_publisher")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(detail.contains("does not pair"), "{detail}");
 }
 
 #[test]

@@ -28,6 +28,7 @@
 
 mod answers;
 mod idle;
+mod pairing;
 mod refusals;
 mod restart;
 mod services;
@@ -77,9 +78,12 @@ pub const DISABLED_COMMAND: &str = "disabled_command";
 /// Name of the check that a restarted controller (new, higher sequence
 /// base, fresh ports) is accepted.
 pub const CONTROLLER_RESTART: &str = "controller_restart";
+/// Check: a second publisher's command is ignored while the plant is
+/// paired with the checker (docs/CONTRACT.md, "Pairing").
+pub const IGNORES_FOREIGN_PUBLISHER: &str = "ignores_foreign_publisher";
 
 /// Every check, in the order [`run`] runs them.
-pub const CHECKS: [&str; 14] = [
+pub const CHECKS: [&str; 15] = [
     SERVICES,
     PLANT_NODE,
     FIRST_STATE,
@@ -91,6 +95,7 @@ pub const CHECKS: [&str; 14] = [
     IGNORES_STALE,
     IGNORES_WRONG_MAGIC,
     IGNORES_WRONG_VERSION,
+    IGNORES_FOREIGN_PUBLISHER,
     WATCHDOG,
     DISABLED_COMMAND,
     CONTROLLER_RESTART,
@@ -385,7 +390,7 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Report {
     }
 
     type Check = fn(&mut Session) -> CheckResult;
-    let sequence: [Check; 11] = [
+    let sequence: [Check; 12] = [
         idle::check,
         answers::check,
         |s| refusals::check_value(s, refusals::ValueFault::Nan),
@@ -394,6 +399,7 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Report {
         |s| refusals::check_ignored(s, refusals::Ignored::Stale),
         |s| refusals::check_ignored(s, refusals::Ignored::WrongMagic),
         |s| refusals::check_ignored(s, refusals::Ignored::WrongVersion),
+        pairing::check,
         watchdog::check_trip,
         watchdog::check_disabled,
         restart::check,
