@@ -23,10 +23,8 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use serde_json::Value;
-use support::{exclusive, instance, shared, u64_of, Proc, Scratch, NNCOMP, PLANT};
+use support::{exclusive, instance, python_ready, shared, u64_of, Proc, Scratch, NNCOMP, PLANT};
 
-/// The Python package version the contract was checked against.
-const ICEORYX2_PY_VERSION: &str = "0.10.0";
 /// Safety net passed to the bridge, in s.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 
@@ -51,39 +49,6 @@ const CHECKS: [&str; 15] = [
     "disabled_command",
     "controller_restart",
 ];
-
-/// Whether the Python side is available; panics with what to install when
-/// it is not, unless `NNCOMP_SKIP_PYTHON_BRIDGE=1` (as tests/python_bridge.rs).
-fn python_ready(test: &str) -> bool {
-    if std::env::var("NNCOMP_SKIP_PYTHON_BRIDGE").as_deref() == Ok("1") {
-        eprintln!("{test}: skipped (NNCOMP_SKIP_PYTHON_BRIDGE=1)");
-        return false;
-    }
-    let probe = Command::new("python3")
-        .args([
-            "-c",
-            "import iceoryx2, importlib.metadata as m; print(m.version('iceoryx2'))",
-        ])
-        .output();
-    let problem = match probe {
-        Err(e) => format!("cannot run python3: {e}"),
-        Ok(out) if !out.status.success() => format!(
-            "`python3 -c \"import iceoryx2\"` failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ),
-        Ok(out) => {
-            let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
-            if version == ICEORYX2_PY_VERSION {
-                return true;
-            }
-            format!("python3 has iceoryx2 {version}, the contract is checked against {ICEORYX2_PY_VERSION}")
-        }
-    };
-    panic!(
-        "{test}: {problem}. Run `python3 -m pip install iceoryx2=={ICEORYX2_PY_VERSION}` \
-         (or set NNCOMP_SKIP_PYTHON_BRIDGE=1 to skip this test)"
-    );
-}
 
 /// Starts nncomp-plant on `id` with `--clock clock`, and waits until it runs.
 fn plant(scratch: &Scratch, id: &str, clock: &str) -> Proc {

@@ -8,7 +8,7 @@ mod support;
 
 use nncomp::experiment::Config;
 use nncomp::sim::closed_loop_step;
-use support::{assert_same_tracking, instance, run_ok, shared, sim, Scratch, NNCOMP};
+use support::{instance, shared, Scratch};
 
 const SHAPED: &str = "[controller]\ntorque_rate_limit_nm_per_s = 1000.0\n[controller.filters]\nforce_cutoff_hz = 100.0\nvelocity_cutoff_hz = 200.0\n";
 
@@ -78,24 +78,10 @@ fn a_lockstep_run_with_filters_and_rate_limit_equals_the_simulation() {
     let name = instance("filters");
     let scratch = Scratch::new(&name);
     let config = scratch.write("shaped.toml", SHAPED);
-    let reference = sim(&scratch, "sim", &["--config", &config, "--duration", "2"]);
-    let run = run_ok(
+    support::assert_lockstep_equals_sim(
         &scratch,
-        "run",
-        NNCOMP,
-        &[
-            "run",
-            "--lockstep",
-            "--config",
-            &config,
-            "--duration",
-            "2",
-            "--json",
-        ],
-    );
-    assert_same_tracking(
-        &reference,
-        &run.json_line(),
+        &config,
+        "2",
         "lockstep with filters and rate limit",
     );
 }

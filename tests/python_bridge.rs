@@ -13,48 +13,13 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use serde_json::Value;
-use support::{instance, u64_of, Proc, Scratch, CONTROLLER};
+use support::{instance, python_ready, u64_of, Proc, Scratch, CONTROLLER};
 
-/// The Python package version the contract was checked against.
-const ICEORYX2_PY_VERSION: &str = "0.10.0";
 /// Safety net passed to the bridge, in s: it stops by itself even if this
 /// test process is killed before its guards run.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 /// Cycles of a 0.2 s run at the presets' 1 ms sample period.
 const CYCLES: u64 = 200;
-
-/// Whether the Python side is available; panics with what to install when
-/// it is not, unless `NNCOMP_SKIP_PYTHON_BRIDGE=1`.
-fn python_ready(test: &str) -> bool {
-    if std::env::var("NNCOMP_SKIP_PYTHON_BRIDGE").as_deref() == Ok("1") {
-        eprintln!("{test}: skipped (NNCOMP_SKIP_PYTHON_BRIDGE=1)");
-        return false;
-    }
-    let probe = Command::new("python3")
-        .args([
-            "-c",
-            "import iceoryx2, importlib.metadata as m; print(m.version('iceoryx2'))",
-        ])
-        .output();
-    let problem = match probe {
-        Err(e) => format!("cannot run python3: {e}"),
-        Ok(out) if !out.status.success() => format!(
-            "`python3 -c \"import iceoryx2\"` failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ),
-        Ok(out) => {
-            let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
-            if version == ICEORYX2_PY_VERSION {
-                return true;
-            }
-            format!("python3 has iceoryx2 {version}, the contract is checked against {ICEORYX2_PY_VERSION}")
-        }
-    };
-    panic!(
-        "{test}: {problem}. Run `python3 -m pip install iceoryx2=={ICEORYX2_PY_VERSION}` \
-         (or set NNCOMP_SKIP_PYTHON_BRIDGE=1 to skip this test)"
-    );
-}
 
 /// Starts examples/python_bridge.py on `instance`, with `extra` arguments.
 fn bridge(scratch: &Scratch, instance: &str, extra: &[&str]) -> Proc {

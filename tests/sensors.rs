@@ -6,7 +6,7 @@ mod support;
 
 use nncomp::experiment::Config;
 use nncomp::sim::simulate;
-use support::{assert_same_tracking, instance, run_ok, shared, sim, Scratch, NNCOMP};
+use support::{instance, shared, Scratch};
 
 /// Every sensor on: force noise, bias and resolution, 2^17-count encoders
 /// and differenced velocity.
@@ -46,24 +46,5 @@ fn a_lockstep_run_reads_the_sensors_as_the_simulation_does() {
     let name = instance("sensors");
     let scratch = Scratch::new(&name);
     let config = scratch.write("sensors.toml", ALL_ON);
-    let reference = sim(&scratch, "sim", &["--config", &config, "--duration", "2"]);
-    let run = run_ok(
-        &scratch,
-        "run",
-        NNCOMP,
-        &[
-            "run",
-            "--lockstep",
-            "--config",
-            &config,
-            "--duration",
-            "2",
-            "--json",
-        ],
-    );
-    assert_same_tracking(
-        &reference,
-        &run.json_line(),
-        "lockstep with every sensor on",
-    );
+    support::assert_lockstep_equals_sim(&scratch, &config, "2", "lockstep with every sensor on");
 }

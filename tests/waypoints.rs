@@ -6,7 +6,7 @@ mod support;
 
 use nncomp::experiment::Config;
 use nncomp::sim::simulate;
-use support::{assert_same_tracking, instance, run_ok, shared, sim, Scratch, NNCOMP};
+use support::{instance, shared, Scratch};
 
 const WAYPOINTS: &str = "t_s,r_pd_m\n0.0,0.35\n1.0,0.40\n2.5,0.30\n4.0,0.33\n";
 
@@ -33,30 +33,7 @@ fn the_loop_follows_the_waypoints_and_a_lockstep_run_reads_them_alike() {
     let run = simulate(&config, "tuned-case1", 1.0, false).expect("runs");
     assert!(run.summary.position_error_rms_m < 0.01, "{:?}", run.summary);
 
-    let reference = sim(
-        &scratch,
-        "sim",
-        &["--config", &config_path, "--duration", "2"],
-    );
-    let lockstep = run_ok(
-        &scratch,
-        "run",
-        NNCOMP,
-        &[
-            "run",
-            "--lockstep",
-            "--config",
-            &config_path,
-            "--duration",
-            "2",
-            "--json",
-        ],
-    );
-    assert_same_tracking(
-        &reference,
-        &lockstep.json_line(),
-        "lockstep along waypoints",
-    );
+    support::assert_lockstep_equals_sim(&scratch, &config_path, "2", "lockstep along waypoints");
 }
 
 #[test]

@@ -563,3 +563,65 @@ pub fn any_node_of(instance: &str) -> bool {
             .is_ok_and(|d| d.contains(&format!("-{instance}\"")))
     })
 }
+
+/// The Python package version the contract was checked against.
+pub const ICEORYX2_PY_VERSION: &str = "0.10.0";
+
+/// Whether the Python side is available; panics with what to install when
+/// it is not, unless `NNCOMP_SKIP_PYTHON_BRIDGE=1`.
+pub fn python_ready(test: &str) -> bool {
+    if std::env::var("NNCOMP_SKIP_PYTHON_BRIDGE").as_deref() == Ok("1") {
+        eprintln!("{test}: skipped (NNCOMP_SKIP_PYTHON_BRIDGE=1)");
+        return false;
+    }
+    let probe = Command::new("python3")
+        .args([
+            "-c",
+            "import iceoryx2, importlib.metadata as m; print(m.version('iceoryx2'))",
+        ])
+        .output();
+    let problem = match probe {
+        Err(e) => format!("cannot run python3: {e}"),
+        Ok(out) if !out.status.success() => format!(
+            "`python3 -c \"import iceoryx2\"` failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ),
+        Ok(out) => {
+            let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+            if version == ICEORYX2_PY_VERSION {
+                return true;
+            }
+            format!("python3 has iceoryx2 {version}, the contract is checked against {ICEORYX2_PY_VERSION}")
+        }
+    };
+    panic!(
+        "{test}: {problem}. Run `python3 -m pip install iceoryx2=={ICEORYX2_PY_VERSION}` \
+         (or set NNCOMP_SKIP_PYTHON_BRIDGE=1 to skip this test)"
+    );
+}
+
+/// Runs `nncomp sim` and `nncomp run --lockstep` with the config file
+/// `config` for `duration` s and checks that they compute the same numbers
+/// to the last bit.
+pub fn assert_lockstep_equals_sim(scratch: &Scratch, config: &str, duration: &str, what: &str) {
+    let reference = sim(
+        scratch,
+        "sim",
+        &["--config", config, "--duration", duration],
+    );
+    let run = run_ok(
+        scratch,
+        "run",
+        NNCOMP,
+        &[
+            "run",
+            "--lockstep",
+            "--config",
+            config,
+            "--duration",
+            duration,
+            "--json",
+        ],
+    );
+    assert_same_tracking(&reference, &run.json_line(), what);
+}
