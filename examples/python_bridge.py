@@ -89,7 +89,7 @@ import iceoryx2 as iox2
 # The wire contract (docs/CONTRACT.md)
 # ---------------------------------------------------------------------------
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 SERVICE_PREFIX = "nncomp"
 MAX_INSTANCE_LEN = 64
 
@@ -167,7 +167,7 @@ class TorqueCommand(ctypes.Structure):
 
 
 class Telemetry(ctypes.Structure):
-    """Controller to monitors, 144 bytes, alignment 8."""
+    """Controller to monitors, 152 bytes, alignment 8."""
 
     _fields_ = [
         ("magic", ctypes.c_uint32),
@@ -189,6 +189,8 @@ class Telemetry(ctypes.Structure):
         ("nn_weight_norm", ctypes.c_double),
         ("wake_lateness_ns", ctypes.c_uint32),
         ("execution_ns", ctypes.c_uint32),
+        ("phase", ctypes.c_uint32),
+        ("contacts_lost", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -207,12 +209,13 @@ EXPECTED_LAYOUT = {
         "magic": 0, "layout_version": 4, "flags": 6, "sequence": 8,
         "state_sequence": 16, "stamp_ns": 24, "torque_nm": 32,
     }),
-    Telemetry: (144, 8, {
+    Telemetry: (152, 8, {
         "magic": 0, "layout_version": 4, "flags": 6, "command_sequence": 8,
         "state_sequence": 16, "stamp_ns": 24, "time_s": 32, "r_p_m": 40,
         "r_pd_m": 48, "lambda_n": 56, "lambda_d_n": 64, "e_p_m": 72,
         "force_error_n": 80, "s_m_s": 88, "v_nm": 96, "u_nm": 112,
         "nn_weight_norm": 128, "wake_lateness_ns": 136, "execution_ns": 140,
+        "phase": 144, "contacts_lost": 148,
     }),
 }
 

@@ -44,7 +44,7 @@
 /* ---- Layout version and magic numbers --------------------------------- */
 
 /* Layout version of every payload below. */
-#define NNCOMP_LAYOUT_VERSION 1u
+#define NNCOMP_LAYOUT_VERSION 2u
 
 /* ASCII "NNJS", "NNTC", "NNTM" read as little-endian uint32_t. */
 #define NNCOMP_JOINT_STATE_MAGIC 0x534A4E4Eu
@@ -70,6 +70,12 @@
 #define NNCOMP_TELEMETRY_NN_ACTIVE 0x0001u       /* NN in the loop, not frozen */
 #define NNCOMP_TELEMETRY_NN_FROZEN 0x0002u       /* NN froze, outputs 0 */
 #define NNCOMP_TELEMETRY_DEADLINE_MISSED 0x0004u /* this cycle missed its deadline */
+
+/* nncomp_telemetry.phase (0 is never sent) */
+#define NNCOMP_PHASE_APPROACH 1u /* moving to (or holding off) the wall, position control */
+#define NNCOMP_PHASE_TRANSFER 2u /* the law, bumpless-transfer offset still decaying */
+#define NNCOMP_PHASE_CONTACT 3u  /* the law, eqs. (24)-(28); always when phases are off */
+#define NNCOMP_PHASE_RELEASED 4u /* contact lost: the safe torque is commanded */
 
 /* ---- iceoryx2 names --------------------------------------------------- */
 
@@ -140,7 +146,7 @@ struct nncomp_torque_command {
     double torque_nm[2];     /* N m, joint torques */
 };
 
-/* Telemetry, controller to monitors: service .../telemetry, 144 bytes. */
+/* Telemetry, controller to monitors: service .../telemetry, 152 bytes. */
 struct nncomp_telemetry {
     uint32_t magic;            /* NNCOMP_TELEMETRY_MAGIC */
     uint16_t layout_version;   /* NNCOMP_LAYOUT_VERSION */
@@ -161,6 +167,8 @@ struct nncomp_telemetry {
     double nn_weight_norm;     /* dimensionless, norm of the NN weights */
     uint32_t wake_lateness_ns; /* ns, release minus deadline, saturated */
     uint32_t execution_ns;     /* ns, release to command publication, saturated */
+    uint32_t phase;            /* NNCOMP_PHASE_* of this cycle */
+    uint32_t contacts_lost;    /* count: contacts lost since the controller started */
 };
 
 typedef struct nncomp_joint_state nncomp_joint_state;
@@ -226,7 +234,7 @@ NNCOMP_WIRE_FIELD_(nncomp_torque_command, state_sequence, 16, 8);
 NNCOMP_WIRE_FIELD_(nncomp_torque_command, stamp_ns, 24, 8);
 NNCOMP_WIRE_FIELD_(nncomp_torque_command, torque_nm, 32, 16);
 
-NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_telemetry) == 144,
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_telemetry) == 152,
                     "nncomp_wire.h: size of nncomp_telemetry");
 NNCOMP_WIRE_ASSERT_(NNCOMP_WIRE_ALIGNOF_(struct nncomp_telemetry) == 8,
                     "nncomp_wire.h: alignment of nncomp_telemetry");
@@ -249,6 +257,8 @@ NNCOMP_WIRE_FIELD_(nncomp_telemetry, u_nm, 112, 16);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, nn_weight_norm, 128, 8);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, wake_lateness_ns, 136, 4);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, execution_ns, 140, 4);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, phase, 144, 4);
+NNCOMP_WIRE_FIELD_(nncomp_telemetry, contacts_lost, 148, 4);
 
 #undef NNCOMP_WIRE_FIELD_
 #undef NNCOMP_WIRE_ALIGNOF_

@@ -368,6 +368,7 @@ fn record(args: &RecordArgs) -> Result<(), String> {
                 v2: t.v_nm[1],
                 u1: t.u_nm[0],
                 u2: t.u_nm[1],
+                phase: t.phase,
             };
             report::write_csv_row(&mut w, &s).map_err(|e| e.to_string())?;
             rows += 1;

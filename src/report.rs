@@ -13,10 +13,28 @@ pub use nncomp_core::cli::realtime_text;
 use nncomp_controller::tracking::Sample;
 
 /// One line of a figure.
-struct Series<'a> {
-    label: &'a str,
-    color: RGBColor,
-    points: Vec<(f64, f64)>,
+pub struct Series<'a> {
+    /// Its legend.
+    pub label: &'a str,
+    /// Its colour.
+    pub color: RGBColor,
+    /// `(t, y)` points in time order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// The colours of the figures, in the order lines are added.
+pub const PALETTE: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+/// Draws `series` against time into the SVG file `path`, the time axis
+/// spanning the points.
+pub fn plot_lines(path: &Path, caption: &str, y_label: &str, series: &[Series]) -> io::Result<()> {
+    draw(path, caption, y_label, series)
+        .map_err(|e| io::Error::other(format!("{}: {e}", path.display())))
 }
 
 /// Writes the three figures into `dir` and returns their paths:
@@ -105,8 +123,10 @@ fn draw(
     series: &[Series],
 ) -> Result<(), Box<dyn std::error::Error>> {
     let all = series.iter().flat_map(|s| s.points.iter());
-    let (mut x_max, mut y_min, mut y_max) = (0.0_f64, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x_min, mut x_max) = (f64::INFINITY, 0.0_f64);
+    let (mut y_min, mut y_max) = (f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in all {
+        x_min = x_min.min(x);
         x_max = x_max.max(x);
         if y.is_finite() {
             y_min = y_min.min(y);
@@ -124,7 +144,10 @@ fn draw(
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..x_max.max(1e-9), (y_min - pad)..(y_max + pad))?;
+        .build_cartesian_2d(
+            x_min.min(x_max)..x_max.max(x_min + 1e-9),
+            (y_min - pad)..(y_max + pad),
+        )?;
     chart
         .configure_mesh()
         .x_desc("t [s]")

@@ -7,6 +7,7 @@
 use nalgebra::{Vector1, Vector2};
 use nncomp_controller::build::FiveBarLaw;
 use nncomp_controller::control_law::{ControlFault, ControlOutput, Measurement};
+use nncomp_controller::phases::Phase;
 use nncomp_controller::tracking::Tracker;
 use nncomp_core::trajectory::Desired;
 use nncomp_plant::sim::integrator::PlantFault;
@@ -58,7 +59,14 @@ pub fn closed_loop_step(
         lambda: Vector1::new(m.contact_force_n),
     };
     let out = law.update(&meas, &desired)?;
-    plant.step(&out.u)?;
+    if out.phase == Phase::Released {
+        // A disabled command: the plant's safe torque, as the runtime applies it.
+        let p = &config.plant;
+        let tau = p.safe_torque.torque(p.safe_damping_nm_s, m.dq_rad_s);
+        plant.step(&Vector2::new(tau[0], tau[1]))?;
+    } else {
+        plant.step(&out.u)?;
+    }
     Ok(Step { meas, desired, out })
 }
 

@@ -148,7 +148,35 @@ fn control_cycle_does_not_allocate() {
         "sensors, filters and rate limit on: {n} allocations in {CYCLES} cycles"
     );
 
-    for preset in ["tuned-case1", "paper-case1", "tuned-case2", "paper-case2"] {
+    // The contact phases through an approach, a switch, a loss and a second
+    // approach and switch, on the compliant wall with every sensor and
+    // filter of robust-case1 on (0 N commanded from 1 s to 2 s).
+    let mut config = Config::preset("robust-case1").expect("preset");
+    config.trajectory.force_profile = nncomp::trajectory::ForceProfile::Steps;
+    config.trajectory.force_steps = vec![[1.0, 0.0], [2.0, 10.0]];
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
+    let n = allocations_in(|| {
+        for _ in 0..CYCLES {
+            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
+        }
+    });
+    let phases = law.phases().expect("robust-case1 runs the phases");
+    assert_eq!(
+        (phases.contacts_made(), phases.contacts_lost()),
+        (2, 1),
+        "the counted cycles went through both switches and the loss"
+    );
+    assert_eq!(n, 0, "contact phases: {n} allocations in {CYCLES} cycles");
+
+    for preset in [
+        "tuned-case1",
+        "paper-case1",
+        "tuned-case2",
+        "paper-case2",
+        "robust-case1",
+        "robust-case2",
+    ] {
         for nn in [true, false] {
             let n = allocations_per_run(preset, nn);
             assert_eq!(

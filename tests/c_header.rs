@@ -111,6 +111,8 @@ fn layouts() -> Vec<Layout> {
             nn_weight_norm,
             wake_lateness_ns,
             execution_ns,
+            phase,
+            contacts_lost,
         }),
     ]
 }
@@ -155,6 +157,10 @@ fn numbers() -> Vec<(&'static str, u64)> {
             "NNCOMP_TELEMETRY_DEADLINE_MISSED",
             telemetry_flags::DEADLINE_MISSED.into(),
         ),
+        ("NNCOMP_PHASE_APPROACH", wire::phase::APPROACH.into()),
+        ("NNCOMP_PHASE_TRANSFER", wire::phase::TRANSFER.into()),
+        ("NNCOMP_PHASE_CONTACT", wire::phase::CONTACT.into()),
+        ("NNCOMP_PHASE_RELEASED", wire::phase::RELEASED.into()),
         ("NNCOMP_MAX_INSTANCE_LEN", n(wire::MAX_INSTANCE_LEN)),
         ("NNCOMP_MAX_SEQUENCE_STEP", wire::MAX_SEQUENCE_STEP),
         ("NNCOMP_STATE_BUFFER", n(transport::STATE_BUFFER)),

@@ -45,7 +45,9 @@ fn record_writes_the_telemetry_of_a_run_and_plot_draws_it() {
         &[
             "--instance",
             &name,
-            "--lockstep",
+            // Real time, 1 s: in lockstep the run is over in a fraction of
+            // a second, and on a loaded machine the recorder could miss the
+            // whole of it (seen once: 0 rows).
             "--duration",
             "1",
             "--json",

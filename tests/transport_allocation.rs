@@ -79,6 +79,10 @@ enum Side {
     Sim,
     /// The mock, dropping every 7th read (the runtime's transient path).
     MockDroppingReads,
+    /// robust-case1 (compliant wall, every sensor, filters, contact phases)
+    /// with 0 N commanded from 1.0 s to 1.6 s: the armed cycles run a
+    /// loss of contact, an approach and a switch.
+    SimRobust,
 }
 
 /// Runs the runtime with `bridge` until `stop`; returns its counters and
@@ -109,7 +113,15 @@ const ARMED_CYCLES: u64 = 2000;
 /// Runs `mode` for 300 cycles to settle, then 2000 armed cycles; `warm_up`
 /// adds the cache warm-up 50 us before each deadline and a 20 us spin.
 fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> Counts {
-    let config = Config::preset("tuned-case1").expect("preset");
+    let config = match side {
+        Side::SimRobust => {
+            let mut c = Config::preset("robust-case1").expect("preset");
+            c.trajectory.force_profile = nncomp::trajectory::ForceProfile::Steps;
+            c.trajectory.force_steps = vec![[1.0, 0.0], [1.6, 10.0]];
+            c
+        }
+        _ => Config::preset("tuned-case1").expect("preset"),
+    };
     let stop_plant = Arc::new(AtomicBool::new(false));
     let plant_thread = {
         let stop = Arc::clone(&stop_plant);
@@ -120,7 +132,7 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
         let instance = instance.to_owned();
         // iceoryx2 ports are not `Send`: the plant's are opened in its thread.
         std::thread::spawn(move || match side {
-            Side::Sim => serve(SimBridge::new(plant), &instance, settings, &stop),
+            Side::Sim | Side::SimRobust => serve(SimBridge::new(plant), &instance, settings, &stop),
             Side::MockDroppingReads => {
                 let mock = MockConfig {
                     drop_read_every: 7,
@@ -171,12 +183,22 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
     }
 
     let (report, result) = controller.finish("tuned-case1", Ok(()));
+    if matches!(side, Side::SimRobust) {
+        assert_eq!(
+            (
+                report.run.summary.contacts_made,
+                report.run.summary.contacts_lost
+            ),
+            (2, 1),
+            "the armed cycles lost contact and made it again"
+        );
+    }
     result.expect("finish");
     stop_plant.store(true, Ordering::SeqCst);
     let (plant, plant_allocations) = plant_thread.join().expect("plant thread");
     assert!(plant.commands_received >= 2300, "{plant:?}");
     match side {
-        Side::Sim => assert!(plant.commands_applied >= 2300, "{plant:?}"),
+        Side::Sim | Side::SimRobust => assert!(plant.commands_applied >= 2300, "{plant:?}"),
         // The law was tuned for the wall, which the mock lacks: its torque
         // soon exceeds the limit, so the refusal path runs too.
         Side::MockDroppingReads => assert!(
@@ -211,6 +233,7 @@ fn controller_and_plant_cycles_over_iceoryx2_allocate_nothing() {
         (Side::Sim, Mode::Realtime, false),
         (Side::Sim, Mode::Realtime, true),
         (Side::MockDroppingReads, Mode::Lockstep, false),
+        (Side::SimRobust, Mode::Lockstep, false),
     ] {
         let instance = format!("alloc-{side:?}-{mode:?}-{warm_up}-{id}");
         let counts = armed_allocations(side, mode, warm_up, &instance);

@@ -33,7 +33,7 @@ pub fn compensator(c: &ControllerConfig, run: &RunConfig) -> Option<Compensator<
 
 /// The control law of `c` on `robot`, sampled as `run` says.
 pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunConfig) -> FiveBarLaw {
-    ControlLaw::new(
+    let law = ControlLaw::new(
         c.nominal,
         *robot,
         Gains {
@@ -41,6 +41,7 @@ pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunCon
             lambda2: c.lambda2,
             k_d: c.k_d,
             k_f: c.k_f,
+            k_n: c.k_n,
         },
         run.sample_period_s,
         c.nn.wiring(),
@@ -50,7 +51,11 @@ pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunCon
         max_position_error_m: c.max_position_error_m,
         min_jacobian_det: c.min_jacobian_det,
     })
-    .with_shaping(shaping(c, run))
+    .with_shaping(shaping(c, run));
+    match c.contact.settings(run.sample_period_s) {
+        Some(phases) => law.with_phases(phases),
+        None => law,
+    }
 }
 
 /// The measurement filters and the torque-rate limit of `c` (all off by

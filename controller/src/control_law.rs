@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::compensator::{Compensator, FreezeReason, MAX_INPUTS};
 use crate::filters::Shaping;
+use crate::phases::{approach_torque, Decision, Phase, PhaseChange, PhaseSettings, Phases};
 use nncomp_core::model::{determinant, ConstraintKinematics, RobotDynamics};
 use nncomp_core::task_space::{e2, ReducedDynamics, SingularConfiguration, TaskFrame};
 use nncomp_core::trajectory::Desired;
@@ -33,6 +34,11 @@ pub struct Gains {
     /// Integral force gain `K_F` in 1/s of `r2 = lambda_d - K_F e_f` (NOTES.md
     /// finding 3; 0 is the plain reading `r2 = lambda_d`).
     pub k_f: f64,
+    /// Damping along the wall normal `K_N` in N s/m, the term
+    /// `-J^T K_N r_f'` (not in the paper, 0 = off): on a rigid wall
+    /// `r_f' = J q' = 0`, but against a compliant wall the law leaves the
+    /// normal direction to the wall's own damping.
+    pub k_n: f64,
 }
 
 /// Bounds past which the law refuses to go on (divergence guards).
@@ -119,6 +125,9 @@ pub struct ControlOutput<const N: usize, const M: usize, const P: usize> {
     pub s: SVector<f64, P>,
     /// Constraint value `r_f` at the measured state in m.
     pub r_f: SVector<f64, M>,
+    /// The contact phase of this sample ([`Phase::Contact`] throughout
+    /// when the phases are off).
+    pub phase: Phase,
 }
 
 /// Why the law could not produce a torque.
@@ -146,6 +155,14 @@ pub enum ControlFault {
         e_p_m: f64,
         /// The guard in m.
         limit_m: f64,
+        /// Time of the sample in s.
+        t_s: f64,
+    },
+    /// The approach's set-point went past its travel without finding the wall.
+    #[error("no contact after an approach of {travel_m:.4} m at t = {t_s} s: no wall where one was expected")]
+    NoContact {
+        /// How far the set-point travelled, m.
+        travel_m: f64,
         /// Time of the sample in s.
         t_s: f64,
     },
@@ -182,6 +199,8 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     /// Hold the force integral this sample (anti-windup): the torque was
     /// held back by the rate limit, or the plant reported it clipped.
     hold_integral: bool,
+    /// Contact phases (`None`: the paper's law from the first sample).
+    phases: Option<Phases<N, M>>,
 }
 
 impl<D, K, const N: usize, const M: usize, const P: usize> ControlLaw<D, K, N, M, P>
@@ -216,7 +235,25 @@ where
             started: false,
             shaping: Shaping::NONE,
             hold_integral: false,
+            phases: None,
         }
+    }
+
+    /// The same law behind the contact phases (`crate::phases`): approach,
+    /// bumpless transfer, loss of contact.
+    pub fn with_phases(mut self, settings: PhaseSettings) -> Self {
+        self.phases = Some(Phases::new(settings));
+        self
+    }
+
+    /// The contact phases, if the law has them.
+    pub fn phases(&self) -> Option<&Phases<N, M>> {
+        self.phases.as_ref()
+    }
+
+    /// The change of phase of the last sample, once (for the log).
+    pub fn take_phase_change(&mut self) -> Option<PhaseChange> {
+        self.phases.as_mut().and_then(Phases::take_change)
     }
 
     /// The same law with measurement filters and a torque-rate limit.
@@ -251,16 +288,25 @@ where
     /// otherwise it is rebuilt with its initial weights.
     pub fn reset(&mut self, keep_weights: bool) {
         self.shaping.reset();
-        self.hold_integral = false;
-        self.e_f = SVector::zeros();
-        self.r_pr = SVector::zeros();
-        self.history = [SVector::zeros(); MAX_TAPS];
-        self.started = false;
+        self.restart_integrators();
+        if let Some(p) = self.phases.as_mut() {
+            p.restart();
+        }
         if !keep_weights {
             if let Some(nn) = self.nn.as_mut() {
                 *nn = Compensator::new(*nn.spec());
             }
         }
+    }
+
+    /// The force integral, the combined reference and its delay line start
+    /// again (the filters and the NN go on).
+    fn restart_integrators(&mut self) {
+        self.hold_integral = false;
+        self.e_f = SVector::zeros();
+        self.r_pr = SVector::zeros();
+        self.history = [SVector::zeros(); MAX_TAPS];
+        self.started = false;
     }
 
     /// `max |Phi(q)|`: how far `q` is off the constraint, m (the exact
@@ -337,10 +383,23 @@ where
         } else {
             meas
         };
-        let t = self.sample_period_s;
+        if self.phases.as_ref().map(Phases::phase) == Some(Phase::Released) {
+            // Released for good: the plant's safe torque; neither the law nor
+            // its guards are in the loop any more.
+            let r_p = self.kinematics.task_position(&meas.q);
+            return Ok(ControlOutput {
+                u: SVector::zeros(),
+                v: SVector::zeros(),
+                r_p,
+                e_p: r_p - desired.r_pd,
+                force_error: meas.lambda - desired.lambda_d,
+                e_f: SVector::zeros(),
+                s: SVector::zeros(),
+                r_f: self.kinematics.constraint(&meas.q),
+                phase: Phase::Released,
+            });
+        }
         let frame = TaskFrame::<N, M, P>::new(&self.kinematics, &meas.q, &meas.dq)?;
-        let lambda1 = SMatrix::<f64, P, P>::identity() * self.gains.lambda1;
-        let lambda2 = SMatrix::<f64, P, M>::identity() * self.gains.lambda2;
 
         let det = determinant(&frame.jq);
         if det.abs() < self.guards.min_jacobian_det {
@@ -358,6 +417,132 @@ where
                 t_s: meas.t_s,
             });
         }
+        let decision = match self.phases.as_mut() {
+            None => Decision::Law { restart: false },
+            Some(p) => p.decide(meas.t_s, &meas.lambda, &frame.r_f, &desired.lambda_d),
+        };
+        match decision {
+            Decision::Law { restart } => {
+                if restart {
+                    self.restart_integrators();
+                }
+                let law_desired = match self.phases.as_ref() {
+                    Some(p) => p.law_desired(desired),
+                    None => *desired,
+                };
+                let mut out = self.law(meas, &law_desired, &frame, e_p)?;
+                if let Some(p) = self.phases.as_mut() {
+                    out.u = p.law_torque(&out.u, restart);
+                    out.phase = p.phase();
+                }
+                out.u = self.limit_rate(&out.u);
+                Ok(out)
+            }
+            Decision::Approach => self.approach(meas, desired, &frame, e_p),
+            Decision::Released => {
+                self.restart_integrators();
+                Ok(self.idle_output(
+                    meas,
+                    desired,
+                    &frame,
+                    e_p,
+                    SVector::zeros(),
+                    Phase::Released,
+                ))
+            }
+        }
+    }
+
+    /// The rate limit of the shaping on the torque to command, and the
+    /// anti-windup flag for the next sample.
+    fn limit_rate(&mut self, u: &SVector<f64, N>) -> SVector<f64, N> {
+        self.hold_integral = false;
+        match self.shaping.rate.as_mut() {
+            Some(rate) => {
+                let (limited, held_back) = rate.apply(u);
+                self.hold_integral = held_back;
+                limited
+            }
+            None => *u,
+        }
+    }
+
+    /// A sample outside the law (approach or released): what telemetry
+    /// shows, with the law's own quantities at zero.
+    fn idle_output(
+        &self,
+        meas: &Measurement<N, M>,
+        desired: &Desired<P, M>,
+        frame: &TaskFrame<N, M, P>,
+        e_p: SVector<f64, P>,
+        u: SVector<f64, N>,
+        phase: Phase,
+    ) -> ControlOutput<N, M, P> {
+        ControlOutput {
+            u,
+            v: SVector::zeros(),
+            r_p: frame.r_p,
+            e_p,
+            force_error: meas.lambda - desired.lambda_d,
+            e_f: SVector::zeros(),
+            s: SVector::zeros(),
+            r_f: frame.r_f,
+            phase,
+        }
+    }
+
+    /// One approach sample (`crate::phases`): the set-point moves on, the
+    /// PD torque is computed and rate-limited; the law waits.
+    fn approach(
+        &mut self,
+        meas: &Measurement<N, M>,
+        desired: &Desired<P, M>,
+        frame: &TaskFrame<N, M, P>,
+        e_p: SVector<f64, P>,
+    ) -> Result<ControlOutput<N, M, P>, ControlFault> {
+        self.restart_integrators();
+        let Some(phases) = self.phases.as_mut() else {
+            unreachable!("an approach needs the phases");
+        };
+        let set_point = phases
+            .advance_set_point(self.sample_period_s, &desired.lambda_d)
+            .map_err(|travel_m| ControlFault::NoContact {
+                travel_m,
+                t_s: meas.t_s,
+            })?;
+        let speed = phases.approach_velocity(&desired.lambda_d);
+        let u = approach_torque(
+            &self.nominal,
+            frame,
+            &meas.q,
+            &meas.dq,
+            desired,
+            &set_point,
+            speed,
+            self.gains.lambda1,
+        );
+        if u.iter().any(|x| !x.is_finite()) {
+            return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
+        }
+        let u = self.limit_rate(&u);
+        if let Some(p) = self.phases.as_mut() {
+            p.note_approach_torque(&u);
+        }
+        Ok(self.idle_output(meas, desired, frame, e_p, u, Phase::Approach))
+    }
+
+    /// Eqs. (25)-(28) and the NN on a measurement already filtered, before
+    /// the rate limit; commits the law's state.
+    fn law(
+        &mut self,
+        meas: &Measurement<N, M>,
+        desired: &Desired<P, M>,
+        frame: &TaskFrame<N, M, P>,
+        e_p: SVector<f64, P>,
+    ) -> Result<ControlOutput<N, M, P>, ControlFault> {
+        let t = self.sample_period_s;
+        let lambda1 = SMatrix::<f64, P, P>::identity() * self.gains.lambda1;
+        let lambda2 = SMatrix::<f64, P, M>::identity() * self.gains.lambda2;
         let force_error = meas.lambda - desired.lambda_d;
         let e_f = if self.hold_integral {
             self.e_f
@@ -375,7 +560,7 @@ where
             frame.r_p
         };
 
-        let nominal = ReducedDynamics::new(&self.nominal, &frame, &meas.q, &meas.dq);
+        let nominal = ReducedDynamics::new(&self.nominal, frame, &meas.q, &meas.dq);
         let e2t = e2::<N, M, P>().transpose();
         let q_e2t = frame.q_e2t();
         let r2 = desired.lambda_d - e_f * self.gains.k_f;
@@ -384,6 +569,10 @@ where
             + self.nominal.gravity(&meas.q)
             - frame.j.transpose() * r2
             - q_e2t * s * self.gains.k_d;
+        if self.gains.k_n != 0.0 {
+            // Not in the paper: damping along the wall normal (`Gains::k_n`).
+            u -= frame.j.transpose() * (frame.j * meas.dq) * self.gains.k_n;
+        }
 
         let mut history = self.history;
         history.rotate_right(1);
@@ -401,12 +590,6 @@ where
         if u.iter().any(|x| !x.is_finite()) {
             return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
         }
-        self.hold_integral = false;
-        if let Some(rate) = self.shaping.rate.as_mut() {
-            let (limited, held_back) = rate.apply(&u);
-            u = limited;
-            self.hold_integral = held_back;
-        }
 
         self.e_f = e_f;
         self.r_pr = r_pr;
@@ -421,6 +604,7 @@ where
             e_f,
             s,
             r_f: frame.r_f,
+            phase: Phase::Contact,
         })
     }
 }

@@ -35,6 +35,7 @@ use nncomp_core::wire::{
 
 use crate::build::FiveBarLaw;
 use crate::control_law::{ControlFault, Measurement};
+use crate::phases::{Phase, PhaseChange};
 use crate::plausibility::{Implausible, Plausibility};
 use crate::settings::{ControllerConfig, Mode, OnPlantLost, OnPlantReturn};
 use crate::tracking::{Run, Tracker};
@@ -728,10 +729,20 @@ impl<C: Clock> ControllerLoop<C> {
                 "NN frozen: its output is zero from now on; the model-based law goes on"
             );
         }
+        if let Some(change) = self.law.take_phase_change() {
+            log_phase_change(&change);
+        }
+        // Released (contact lost, `on_loss = "safe"`): a disabled command,
+        // the plant's safe torque.
+        let enable = if out.phase == Phase::Released {
+            0
+        } else {
+            command_flags::ENABLE
+        };
         let command = TorqueCommand {
             magic: TorqueCommand::MAGIC,
             layout_version: LAYOUT_VERSION,
-            flags: command_flags::ENABLE
+            flags: enable
                 | if nn_active {
                     command_flags::NN_ACTIVE
                 } else {
@@ -782,6 +793,8 @@ impl<C: Clock> ControllerLoop<C> {
             nn_weight_norm: self.law.nn_weight_norm(),
             wake_lateness_ns: lateness_ns.min(u64::from(u32::MAX)) as u32,
             execution_ns: execution.min(u64::from(u32::MAX)) as u32,
+            phase: out.phase.wire(),
+            contacts_lost: self.law.phases().map_or(0, |p| p.contacts_lost()),
         };
         self.ports.publish_telemetry(&telemetry)?;
         self.counters.cycles += 1;
@@ -875,5 +888,27 @@ impl<C: Clock> ControllerLoop<C> {
         if let Err(e) = self.ports.publish(&command) {
             tracing::error!(error = %e, "could not publish the final safe command");
         }
+    }
+}
+
+/// Says a change of contact phase in the log: a lost contact as a warning,
+/// the rest as information.
+fn log_phase_change(change: &PhaseChange) {
+    let (from, to) = (change.from, change.to);
+    match (from, to) {
+        (Phase::Transfer | Phase::Contact, Phase::Approach | Phase::Released) => tracing::warn!(
+            from = ?from,
+            to = ?to,
+            t_s = change.t_s,
+            force_n = change.force_n,
+            "contact lost"
+        ),
+        _ => tracing::info!(
+            from = ?from,
+            to = ?to,
+            t_s = change.t_s,
+            force_n = change.force_n,
+            "contact phase"
+        ),
     }
 }

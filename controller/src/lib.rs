@@ -22,6 +22,7 @@ pub mod compensator;
 pub mod control_law;
 pub mod controller_loop;
 pub mod filters;
+pub mod phases;
 pub mod plausibility;
 pub mod settings;
 pub mod tracking;

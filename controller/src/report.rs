@@ -11,12 +11,12 @@ use nncomp_core::rt::stats::CycleTiming;
 use crate::tracking::{Sample, Summary};
 
 /// Header of the CSV time series; one column per [`Sample`] field, SI units.
-pub const CSV_HEADER: &str = "t,r_p,r_pd,lambda,lambda_d,e_p,force_error,s,v1,v2,u1,u2";
+pub const CSV_HEADER: &str = "t,r_p,r_pd,lambda,lambda_d,e_p,force_error,s,v1,v2,u1,u2,phase";
 
 /// The human-readable summary table.
 pub fn summary_table(s: &Summary) -> String {
     let mut out = String::new();
-    let rows: [(&str, String); 12] = [
+    let rows: [(&str, String); 14] = [
         ("preset", s.preset.clone()),
         ("nn", s.nn.to_string()),
         (
@@ -44,6 +44,11 @@ pub fn summary_table(s: &Summary) -> String {
         ),
         ("nn weight norm", format!("{:.4}", s.nn_weight_norm)),
         ("nn frozen", s.nn_frozen.to_string()),
+        ("force peak", format!("{:.4e} N", s.force_peak_n)),
+        (
+            "contacts made / lost",
+            format!("{} / {}", s.contacts_made, s.contacts_lost),
+        ),
     ];
     for (name, value) in &rows {
         let _ = writeln!(out, "{name:<22} {value}");
@@ -150,8 +155,20 @@ pub fn write_csv(path: &Path, samples: &[Sample]) -> io::Result<()> {
 pub fn write_csv_row(w: &mut impl Write, s: &Sample) -> io::Result<()> {
     writeln!(
         w,
-        "{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.t, s.r_p, s.r_pd, s.lambda, s.lambda_d, s.e_p, s.force_error, s.s, s.v1, s.v2, s.u1, s.u2
+        "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.t,
+        s.r_p,
+        s.r_pd,
+        s.lambda,
+        s.lambda_d,
+        s.e_p,
+        s.force_error,
+        s.s,
+        s.v1,
+        s.v2,
+        s.u1,
+        s.u2,
+        s.phase
     )
 }
 
@@ -179,11 +196,15 @@ pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
             .map(|f| f.trim().parse::<f64>())
             .collect::<Result<_, _>>()
             .map_err(|e| bad(i + 1, &e.to_string()))?;
-        if v.len() != 12 {
+        if v.len() != 13 {
             return Err(bad(
                 i + 1,
-                &format!("expected 12 fields, found {}", v.len()),
+                &format!("expected 13 fields, found {}", v.len()),
             ));
+        }
+        let phase = v[12];
+        if !(phase >= 0.0 && phase <= f64::from(u32::MAX) && phase.fract() == 0.0) {
+            return Err(bad(i + 1, &format!("phase {phase} is not a phase code")));
         }
         out.push(Sample {
             t: v[0],
@@ -198,6 +219,7 @@ pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
             v2: v[9],
             u1: v[10],
             u2: v[11],
+            phase: phase as u32,
         });
     }
     Ok(out)

@@ -13,6 +13,7 @@ use nncomp_core::settings::{
 
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{NnInput, NnWiring, MAX_TAPS};
+use crate::phases::{OnContactLoss, PhaseSettings};
 use crate::plausibility::Plausibility;
 
 /// What the controller does when the plant is lost.
@@ -62,6 +63,10 @@ pub struct ControllerConfig {
     /// `K_F` of `r2 = lambda_d - K_F e_f` in 1/s. Default 0 (plain reading).
     /// Range [0, 1/T): above `1/T` the integral force loop is unstable.
     pub k_f: f64,
+    /// Damping along the wall normal `K_N`, N s/m: the term `-J^T K_N r_f'`,
+    /// not in the paper, for a compliant wall (docs/REALISM.md). Default 0
+    /// (off, the paper's law). Range >= 0.
+    pub k_n: f64,
     /// Nominal dynamics `M^`, `C^`, `g^`. Default Case 1, eqs. (49)-(51).
     pub nominal: FiveBarDynamics,
     /// The NN compensator.
@@ -111,6 +116,8 @@ pub struct ControllerConfig {
     pub torque_rate_limit_nm_per_s: f64,
     /// Low-pass filters of the measurements (`[controller.filters]`).
     pub filters: FilterConfig,
+    /// Contact phases (`[controller.contact]`).
+    pub contact: ContactConfig,
     /// Real-time set-up of the controller process.
     pub realtime: RealtimeConfig,
 }
@@ -128,6 +135,107 @@ pub struct FilterConfig {
     pub velocity_cutoff_hz: f64,
 }
 
+/// `[controller.contact]`: approach, bumpless transfer and loss of contact
+/// (`crate::phases`). Off by default: the paper's law from the first sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactConfig {
+    /// Run the phases. Default false.
+    pub phases: bool,
+    /// Approach speed along the wall normal, m/s. Default 0.01. Range (0, 0.5].
+    pub approach_speed_m_s: f64,
+    /// Filtered force that ends the approach, N. Default 1. Range > 0.
+    pub contact_force_n: f64,
+    /// Bumpless transfer time, s (0 = none). Default 0.1. Range [0, 10].
+    pub transfer_s: f64,
+    /// Contact is lost when the filtered force stays below this, N ...
+    /// Default 0.5. Range [0, contact_force_n).
+    pub loss_force_n: f64,
+    /// ... for this long, s. Default 0.02. Range (0, 10].
+    pub loss_time_s: f64,
+    /// After a lost contact: `approach` again (default) or `safe` torque
+    /// to the end of the run.
+    pub on_loss: OnContactLoss,
+    /// An approach whose set-point travels this far without contact stops
+    /// the controller (no wall where one was expected), m. Default 0.05.
+    /// Range (0, 1].
+    pub max_travel_m: f64,
+}
+
+impl Default for ContactConfig {
+    fn default() -> Self {
+        Self {
+            phases: false,
+            approach_speed_m_s: 0.01,
+            contact_force_n: 1.0,
+            transfer_s: 0.1,
+            loss_force_n: 0.5,
+            loss_time_s: 0.02,
+            on_loss: OnContactLoss::Approach,
+            max_travel_m: 0.05,
+        }
+    }
+}
+
+impl ContactConfig {
+    /// The phases' settings at sample period `period_s`, or `None` when off.
+    pub fn settings(&self, period_s: f64) -> Option<PhaseSettings> {
+        let samples = |s: f64| (s / period_s).round() as u32;
+        self.phases.then(|| PhaseSettings {
+            approach_speed_m_s: self.approach_speed_m_s,
+            contact_force_n: self.contact_force_n,
+            transfer_samples: samples(self.transfer_s),
+            loss_force_n: self.loss_force_n,
+            loss_samples: samples(self.loss_time_s).max(1),
+            on_loss: self.on_loss,
+            max_travel_m: self.max_travel_m,
+        })
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let c = self;
+        check(
+            "controller.contact.approach_speed_m_s",
+            c.approach_speed_m_s,
+            c.approach_speed_m_s > 0.0 && c.approach_speed_m_s <= 0.5,
+            "must be in (0, 0.5]",
+        )?;
+        check(
+            "controller.contact.contact_force_n",
+            c.contact_force_n,
+            c.contact_force_n > 0.0 && c.contact_force_n.is_finite(),
+            "must be > 0",
+        )?;
+        check(
+            "controller.contact.transfer_s",
+            c.transfer_s,
+            (0.0..=10.0).contains(&c.transfer_s),
+            "must be in [0, 10]",
+        )?;
+        check(
+            "controller.contact.loss_force_n",
+            c.loss_force_n,
+            c.loss_force_n >= 0.0 && c.loss_force_n < c.contact_force_n,
+            &format!(
+                "must be in [0, controller.contact.contact_force_n = {})",
+                c.contact_force_n
+            ),
+        )?;
+        check(
+            "controller.contact.loss_time_s",
+            c.loss_time_s,
+            c.loss_time_s > 0.0 && c.loss_time_s <= 10.0,
+            "must be in (0, 10]",
+        )?;
+        check(
+            "controller.contact.max_travel_m",
+            c.max_travel_m,
+            c.max_travel_m > 0.0 && c.max_travel_m <= 1.0,
+            "must be in (0, 1]",
+        )
+    }
+}
+
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
@@ -135,6 +243,7 @@ impl Default for ControllerConfig {
             lambda2: 1.0,
             k_d: 1.0,
             k_f: 0.0,
+            k_n: 0.0,
             nominal: FiveBarDynamics::NOMINAL_CASE1,
             nn: NnConfig::default(),
             lost_after_cycles: 50,
@@ -151,6 +260,7 @@ impl Default for ControllerConfig {
             implausible_states_to_fault: 50,
             torque_rate_limit_nm_per_s: 0.0,
             filters: FilterConfig::default(),
+            contact: ContactConfig::default(),
             realtime: RealtimeConfig::default(),
         }
     }
@@ -346,6 +456,13 @@ impl ControllerConfig {
             c.k_f >= 0.0 && c.k_f < k_f_max,
             &format!("must be in [0, 1/T = {k_f_max})"),
         )?;
+        check(
+            "controller.k_n",
+            c.k_n,
+            c.k_n >= 0.0 && c.k_n.is_finite(),
+            "must be >= 0",
+        )?;
+        c.contact.validate()?;
         validate_dynamics(&c.nominal, &NOMINAL_KEYS)?;
 
         let nn = &c.nn;

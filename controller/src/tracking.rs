@@ -39,6 +39,8 @@ pub struct Sample {
     pub u1: f64,
     /// Torque command, joint 2, in N m.
     pub u2: f64,
+    /// Contact phase, the telemetry's code (`nncomp_core::wire::phase`).
+    pub phase: u32,
 }
 
 /// What a run is summarised by (the `--json` object of `nncomp sim`).
@@ -70,6 +72,15 @@ pub struct Summary {
     pub nn_weight_norm: f64,
     /// Whether the NN froze (non-finite weights or norm bound).
     pub nn_frozen: bool,
+    /// Largest measured contact force over the whole run in N.
+    #[serde(default)]
+    pub force_peak_n: f64,
+    /// Contacts made (`controller.contact.phases`; 1 without the phases).
+    #[serde(default)]
+    pub contacts_made: u32,
+    /// Contacts lost (0 without the phases).
+    #[serde(default)]
+    pub contacts_lost: u32,
 }
 
 /// Running sums of the error statistics over a time window; constant size.
@@ -82,6 +93,7 @@ pub struct WindowStats {
     force_max: f64,
     s_sq: f64,
     drift_max: f64,
+    force_peak: f64,
 }
 
 impl WindowStats {
@@ -89,6 +101,7 @@ impl WindowStats {
     /// (the constraint drift counts always).
     pub fn add(&mut self, sample: &Sample, r_f: f64, in_window: bool) {
         self.drift_max = self.drift_max.max(r_f.abs());
+        self.force_peak = self.force_peak.max(sample.lambda);
         if in_window {
             self.count += 1;
             self.e_p_sq += sample.e_p * sample.e_p;
@@ -167,6 +180,7 @@ impl Tracker {
             v2: out.v[1],
             u1: out.u[0],
             u2: out.u[1],
+            phase: out.phase.wire(),
         };
         let in_window = t_s >= self.window_from_s - 1e-9 * self.period_s;
         self.stats.add(&sample, out.r_f[0], in_window);
@@ -199,6 +213,9 @@ impl Tracker {
                 constraint_drift_max_m: stats.drift_max,
                 nn_weight_norm: law.nn_weight_norm(),
                 nn_frozen: law.nn_frozen().is_some(),
+                force_peak_n: stats.force_peak,
+                contacts_made: law.phases().map_or(1, |p| p.contacts_made()),
+                contacts_lost: law.phases().map_or(0, |p| p.contacts_lost()),
             },
             samples: self.samples,
         }

@@ -41,6 +41,14 @@ pub const PRESETS: &[(&str, &str)] = &[
         "tuned-case2",
         include_str!("../../presets/tuned-case2.toml"),
     ),
+    (
+        "robust-case1",
+        include_str!("../../presets/robust-case1.toml"),
+    ),
+    (
+        "robust-case2",
+        include_str!("../../presets/robust-case2.toml"),
+    ),
 ];
 
 /// The TOML text of preset `name`.

@@ -13,8 +13,10 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Layout version of every payload in this module. Bumped whenever a field
-/// changes meaning, order, unit or size.
-pub const LAYOUT_VERSION: u16 = 1;
+/// changes meaning, order, unit or size. Version 2 added the telemetry's
+/// `phase` and `contacts_lost` (the contact phases); the joint state and
+/// the torque command are as in version 1.
+pub const LAYOUT_VERSION: u16 = 2;
 
 /// Prefix of every service name: `nncomp/<instance>/<service>`.
 pub const SERVICE_PREFIX: &str = "nncomp";
@@ -130,6 +132,19 @@ pub mod telemetry_flags {
     pub const DEADLINE_MISSED: u16 = 1 << 2;
 }
 
+/// Values of [`Telemetry::phase`]: where the controller is in making and
+/// keeping contact (0 is never sent).
+pub mod phase {
+    /// Moving toward the wall, or holding off it, under position control.
+    pub const APPROACH: u32 = 1;
+    /// The paper's law, with the bumpless-transfer offset still decaying.
+    pub const TRANSFER: u32 = 2;
+    /// The paper's law, eqs. (24)-(28) (always, when the phases are off).
+    pub const CONTACT: u32 = 3;
+    /// Contact was lost and the controller commands the safe torque.
+    pub const RELEASED: u32 = 4;
+}
+
 /// Joint state, plant to controller: service `nncomp/<instance>/joint_state`,
 /// type name `nncomp::JointState`, 80 bytes, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -202,7 +217,7 @@ impl Checked for TorqueCommand {
 }
 
 /// Per-cycle telemetry, controller to any number of monitors: service
-/// `nncomp/<instance>/telemetry`, type name `nncomp::Telemetry`, 144 bytes,
+/// `nncomp/<instance>/telemetry`, type name `nncomp::Telemetry`, 152 bytes,
 /// alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -246,6 +261,10 @@ pub struct Telemetry {
     pub wake_lateness_ns: u32,
     /// Execution time of this cycle up to the command's publication, in ns.
     pub execution_ns: u32,
+    /// The contact phase of this cycle, one of [`phase`].
+    pub phase: u32,
+    /// Contacts lost since the controller started.
+    pub contacts_lost: u32,
 }
 
 impl Checked for Telemetry {
@@ -322,7 +341,7 @@ mod tests {
 
     #[test]
     fn telemetry_layout_is_the_documented_one() {
-        assert_eq!(size_of::<Telemetry>(), 144);
+        assert_eq!(size_of::<Telemetry>(), 152);
         assert_eq!(align_of::<Telemetry>(), 8);
         assert_eq!(offset_of!(Telemetry, command_sequence), 8);
         assert_eq!(offset_of!(Telemetry, state_sequence), 16);
@@ -339,6 +358,8 @@ mod tests {
         assert_eq!(offset_of!(Telemetry, u_nm), 112);
         assert_eq!(offset_of!(Telemetry, nn_weight_norm), 128);
         assert_eq!(offset_of!(Telemetry, wake_lateness_ns), 136);
+        assert_eq!(offset_of!(Telemetry, phase), 144);
+        assert_eq!(offset_of!(Telemetry, contacts_lost), 148);
         assert_eq!(offset_of!(Telemetry, execution_ns), 140);
     }
 
@@ -381,10 +402,11 @@ mod tests {
             torque_nm: [0.0; 2],
         };
         assert_eq!(cmd.check(), Ok(()));
-        cmd.layout_version = 2;
+        // A peer built to version 1 (before the telemetry's phase) is refused.
+        cmd.layout_version = 1;
         assert!(matches!(
             cmd.check(),
-            Err(WireError::Version { found: 2, .. })
+            Err(WireError::Version { found: 1, .. })
         ));
         cmd.layout_version = LAYOUT_VERSION;
         cmd.magic = JointState::MAGIC;

@@ -42,7 +42,7 @@ use nncomp_core::wire::{
 };
 
 use crate::bridge::{Bridge, BridgeError, Fault, Measured, MAX_TRANSIENT_IN_ROW};
-use crate::settings::{Clocking, OverLimit, RuntimeSettings, SafeTorque};
+use crate::settings::{Clocking, OverLimit, RuntimeSettings};
 
 /// A follow-mode plant that has nothing to do republishes its state this
 /// often, so that a controller that subscribed late still gets it.
@@ -642,14 +642,9 @@ impl<B: Bridge> PlantRuntime<B> {
     /// The safe torque for the state of the last reading (the damping uses
     /// `q'` at the start of the sample).
     fn safe_torque(&self) -> [f64; 2] {
-        match self.settings.safe_torque {
-            SafeTorque::Zero => [0.0; 2],
-            SafeTorque::Damping => {
-                let d = self.settings.safe_damping_nm_s;
-                let dq = self.last.dq_rad_s;
-                [-dq[0] * d, -dq[1] * d]
-            }
-        }
+        self.settings
+            .safe_torque
+            .torque(self.settings.safe_damping_nm_s, self.last.dq_rad_s)
     }
 
     /// One sample in follow clocking: writes `torque`, reads the new state
@@ -787,6 +782,7 @@ impl<B: Bridge> PlantRuntime<B> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::settings::SafeTorque;
 
     fn settings(over_limit: OverLimit) -> RuntimeSettings {
         RuntimeSettings {

@@ -39,6 +39,19 @@ pub enum SafeTorque {
     Damping,
 }
 
+impl SafeTorque {
+    /// The safe torque for the joint velocities `dq` of the last reading,
+    /// with damping `d` N m s/rad. The runtime and the in-process sim both
+    /// use it, so that a lockstep run equals the simulation.
+    #[inline]
+    pub fn torque(self, d: f64, dq: [f64; 2]) -> [f64; 2] {
+        match self {
+            SafeTorque::Zero => [0.0; 2],
+            SafeTorque::Damping => [-dq[0] * d, -dq[1] * d],
+        }
+    }
+}
+
 /// What happens to a command over the torque limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
