@@ -169,6 +169,21 @@ fn control_cycle_does_not_allocate() {
     );
     assert_eq!(n, 0, "contact phases: {n} allocations in {CYCLES} cycles");
 
+    // The robust update laws of the NN, all on.
+    let config = Config::from_toml(
+        "[controller.nn]\ne_mod_kappa = 1.0\nsigma_mod = 0.1\ndead_zone = 1e-4\nweight_norm_max = 1.0\n",
+    )
+    .expect("config");
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
+    let n = allocations_in(|| {
+        for _ in 0..CYCLES {
+            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
+        }
+    });
+    assert!(law.nn_weight_norm() > 0.0 && law.nn_weight_norm() <= 1.0);
+    assert_eq!(n, 0, "robust NN update: {n} allocations in {CYCLES} cycles");
+
     for preset in [
         "tuned-case1",
         "paper-case1",

@@ -448,6 +448,7 @@ fn spec(inputs: usize, hidden: usize, tanh: bool, seed: u64, gamma: (f64, f64)) 
         init_range: 0.5,
         seed,
         weight_norm_bound: 1e6,
+        robust: Default::default(),
     }
 }
 
@@ -610,6 +611,7 @@ fn nn_freezes_on_the_norm_bound() {
     for tanh in [false, true] {
         let mut nn = Compensator::<2>::new(CompensatorSpec {
             weight_norm_bound: 1e-3,
+            robust: Default::default(),
             ..spec(3, 6, tanh, 11, (1.0, 1.0))
         });
         let x = nn_input(&[0.3, -0.1, 0.2], 3, 0.0);

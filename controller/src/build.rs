@@ -4,7 +4,7 @@
 use nncomp_core::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
 use nncomp_core::settings::RunConfig;
 
-use crate::compensator::{Compensator, CompensatorSpec};
+use crate::compensator::{Compensator, CompensatorSpec, RobustUpdate};
 use crate::control_law::{ControlLaw, Gains, Guards};
 use crate::filters::{low_pass_gain, LowPass, RateLimit, Shaping};
 use crate::settings::ControllerConfig;
@@ -27,6 +27,12 @@ pub fn compensator(c: &ControllerConfig, run: &RunConfig) -> Option<Compensator<
             init_range: nn.init_range,
             seed: nn.seed,
             weight_norm_bound: nn.weight_norm_bound,
+            robust: RobustUpdate {
+                e_mod_kappa: nn.e_mod_kappa,
+                sigma_mod: nn.sigma_mod,
+                dead_zone: nn.dead_zone,
+                weight_norm_max: nn.weight_norm_max,
+            },
         })
     })
 }

@@ -78,6 +78,34 @@ pub struct CompensatorSpec {
     /// The network freezes (output zero, no more learning) when the norm of
     /// all its weights passes this bound or any weight is not finite.
     pub weight_norm_bound: f64,
+    /// Robust modifications of the update laws (all off: the paper's).
+    pub robust: RobustUpdate,
+}
+
+/// Robust modifications of the update laws (38)-(41), selectable and
+/// combinable; all 0 (off) by default, which leaves the paper's laws bit
+/// for bit. With `W` each weight or bias, `e = Q E2^T s`, `Gamma` its gain:
+///
+/// ```text
+/// dead zone:    no update while |e| <= dead_zone                   (Ioannou & Sun)
+/// sigma-mod:    dW/dt = -Gamma (grad + sigma W)                     (Ioannou & Kokotovic 1984)
+/// e-mod:        dW/dt = -Gamma (grad + kappa |e| W)                 (Narendra & Annaswamy 1987; Lewis et al. 1996)
+/// projection:   after the update, W <- W * w_max / |W| when |W| > w_max   (norm ball)
+/// ```
+///
+/// Not in the paper: its laws (38)-(41) are the plain gradient, whose
+/// weights may drift without bound under noise or an error the network
+/// cannot represent.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobustUpdate {
+    /// `kappa` of the e-modification, dimensionless per unit of `|e|`; 0 = off.
+    pub e_mod_kappa: f64,
+    /// `sigma` of the sigma-modification (leakage); 0 = off.
+    pub sigma_mod: f64,
+    /// Width of the dead zone on `|e|`; 0 = off.
+    pub dead_zone: f64,
+    /// Radius of the norm ball the weights are projected onto; 0 = off.
+    pub weight_norm_max: f64,
 }
 
 /// Why the compensator stopped learning.
@@ -209,14 +237,85 @@ impl<const N: usize> Compensator<N> {
     /// ```
     ///
     /// with `e = Q E2^T s` (joint space). All four use the weights from
-    /// before this update. Freezes the network when a weight turns non-finite
-    /// or the norm passes the bound; a frozen network no longer changes.
+    /// before this update. With [`RobustUpdate`] on (`spec.robust`; off by
+    /// default) the dead zone, the leakage of the sigma- and e-modification
+    /// and the projection onto the norm ball apply, a deviation from the
+    /// paper. Freezes the network when a weight turns non-finite or the norm
+    /// passes the bound; a frozen network no longer changes.
     ///
     /// Real-time safe: no allocation, no I/O.
     pub fn learn(&mut self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>) {
         if self.frozen.is_some() {
             return;
         }
+        let robust = self.spec.robust;
+        if robust.dead_zone > 0.0 && e.norm() <= robust.dead_zone {
+            return;
+        }
+        let leak = robust.sigma_mod + robust.e_mod_kappa * e.norm();
+        if leak > 0.0 {
+            self.learn_with_leakage(x, e, leak);
+        } else {
+            self.learn_gradient(x, e);
+        }
+        if robust.weight_norm_max > 0.0 {
+            let norm = self.weight_norm();
+            if norm > robust.weight_norm_max {
+                self.scale_weights(robust.weight_norm_max / norm);
+            }
+        }
+        let all_finite = self.weights().all(f64::is_finite);
+        if !all_finite {
+            self.frozen = Some(FreezeReason::NonFinite);
+        } else if self.weight_norm() > self.spec.weight_norm_bound {
+            self.frozen = Some(FreezeReason::NormBound);
+        }
+    }
+
+    /// Eqs. (38)-(41) with a leakage term: every weight also moves by
+    /// `-T Gamma leak W` (sigma- and e-modification, [`RobustUpdate`]),
+    /// `W` from before this update.
+    fn learn_with_leakage(&mut self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>, leak: f64) {
+        let (f, f_prime) = self.hidden_layer(x);
+        let k1 = self.spec.sample_period_s * self.spec.gamma1;
+        let k2 = self.spec.sample_period_s * self.spec.gamma2;
+        for h in 0..self.spec.hidden {
+            let mut back = 0.0;
+            for o in 0..N {
+                back += self.w2[(o, h)] * e[o];
+            }
+            let delta = f_prime[h] * back;
+            for i in 0..self.spec.inputs {
+                self.w1[(h, i)] -= k1 * (delta * x[i] + leak * self.w1[(h, i)]);
+            }
+            self.b1[h] -= k1 * (delta + leak * self.b1[h]);
+            for o in 0..N {
+                self.w2[(o, h)] -= k2 * (e[o] * f[h] + leak * self.w2[(o, h)]);
+            }
+        }
+        for o in 0..N {
+            self.b2[o] -= k2 * (e[o] + leak * self.b2[o]);
+        }
+    }
+
+    /// Multiplies every weight and bias of the configured corner by `factor`.
+    fn scale_weights(&mut self, factor: f64) {
+        for h in 0..self.spec.hidden {
+            for i in 0..self.spec.inputs {
+                self.w1[(h, i)] *= factor;
+            }
+            self.b1[h] *= factor;
+            for o in 0..N {
+                self.w2[(o, h)] *= factor;
+            }
+        }
+        for o in 0..N {
+            self.b2[o] *= factor;
+        }
+    }
+
+    /// The paper's plain gradient step of eqs. (38)-(41).
+    fn learn_gradient(&mut self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>) {
         // The loops touch only the configured corner; they apply exactly
         // `-T Gamma` times [`Self::gradient`] (a test checks the two agree).
         let (f, f_prime) = self.hidden_layer(x);
@@ -238,12 +337,6 @@ impl<const N: usize> Compensator<N> {
         }
         for o in 0..N {
             self.b2[o] -= k2 * e[o];
-        }
-        let all_finite = self.weights().all(f64::is_finite);
-        if !all_finite {
-            self.frozen = Some(FreezeReason::NonFinite);
-        } else if self.weight_norm() > self.spec.weight_norm_bound {
-            self.frozen = Some(FreezeReason::NormBound);
         }
     }
 
@@ -302,5 +395,130 @@ impl<const N: usize> Compensator<N> {
             (f[h], f_prime[h]) = self.spec.activation.eval(theta);
         }
         (f, f_prime)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(robust: RobustUpdate) -> CompensatorSpec {
+        CompensatorSpec {
+            inputs: 3,
+            hidden: 4,
+            activation: Activation::Sigmoid,
+            gamma1: 2.0,
+            gamma2: 3.0,
+            sample_period_s: 0.001,
+            init: WeightInit::Uniform,
+            init_range: 0.5,
+            seed: 7,
+            weight_norm_bound: 1e6,
+            robust,
+        }
+    }
+
+    fn x() -> SVector<f64, MAX_INPUTS> {
+        let mut x = SVector::zeros();
+        x[0] = 0.3;
+        x[1] = -0.2;
+        x[2] = 0.1;
+        x
+    }
+
+    fn snapshot(net: &Compensator<2>) -> Vec<f64> {
+        net.weights().collect()
+    }
+
+    #[test]
+    fn all_off_is_the_plain_gradient_step_bit_for_bit() {
+        let e = SVector::<f64, 2>::new(0.4, -0.7);
+        let mut plain = Compensator::<2>::new(spec(RobustUpdate::default()));
+        let mut by_hand = plain.clone();
+        plain.learn(&x(), &e);
+        by_hand.learn_gradient(&x(), &e);
+        assert_eq!(snapshot(&plain), snapshot(&by_hand));
+    }
+
+    #[test]
+    fn sigma_modification_leaks_the_weights_at_zero_error() {
+        let sigma = 5.0;
+        let mut net = Compensator::<2>::new(spec(RobustUpdate {
+            sigma_mod: sigma,
+            ..RobustUpdate::default()
+        }));
+        let before = net.clone();
+        net.learn(&x(), &SVector::zeros());
+        // Zero error: no gradient, only the leak (1 - T gamma sigma) per weight.
+        assert!((before.w1[(1, 2)] * (1.0 - 0.001 * 2.0 * sigma) - net.w1[(1, 2)]).abs() < 1e-15);
+        assert!((before.b1[3] * (1.0 - 0.001 * 2.0 * sigma) - net.b1[3]).abs() < 1e-15);
+        assert!((before.w2[(0, 1)] * (1.0 - 0.001 * 3.0 * sigma) - net.w2[(0, 1)]).abs() < 1e-15);
+        assert!((before.b2[1] * (1.0 - 0.001 * 3.0 * sigma) - net.b2[1]).abs() < 1e-15);
+        assert!(net.weight_norm() < before.weight_norm());
+    }
+
+    #[test]
+    fn e_modification_leaks_in_proportion_to_the_error() {
+        let kappa = 2.0;
+        let robust = RobustUpdate {
+            e_mod_kappa: kappa,
+            ..RobustUpdate::default()
+        };
+        // At zero error nothing moves.
+        let mut still = Compensator::<2>::new(spec(robust));
+        let before = snapshot(&still);
+        still.learn(&x(), &SVector::zeros());
+        assert_eq!(snapshot(&still), before);
+        // With an error, the difference to the plain step is the leak
+        // -T gamma kappa |e| W.
+        let e = SVector::<f64, 2>::new(0.4, -0.7);
+        let mut modified = Compensator::<2>::new(spec(robust));
+        let mut plain = Compensator::<2>::new(spec(RobustUpdate::default()));
+        let w_before = modified.w2[(1, 3)];
+        modified.learn(&x(), &e);
+        plain.learn(&x(), &e);
+        let leak = 0.001 * 3.0 * kappa * e.norm() * w_before;
+        assert!((plain.w2[(1, 3)] - modified.w2[(1, 3)] - leak).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_dead_zone_stops_learning_on_small_errors_only() {
+        let robust = RobustUpdate {
+            dead_zone: 0.5,
+            ..RobustUpdate::default()
+        };
+        let mut net = Compensator::<2>::new(spec(robust));
+        let before = snapshot(&net);
+        net.learn(&x(), &SVector::<f64, 2>::new(0.3, 0.4)); // |e| = 0.5
+        assert_eq!(snapshot(&net), before, "inside the dead zone");
+        net.learn(&x(), &SVector::<f64, 2>::new(0.3, 0.41));
+        assert_ne!(snapshot(&net), before, "outside it");
+    }
+
+    #[test]
+    fn projection_keeps_the_weights_in_the_ball_and_their_direction() {
+        let robust = RobustUpdate {
+            weight_norm_max: 1.0,
+            ..RobustUpdate::default()
+        };
+        let mut net = Compensator::<2>::new(spec(robust));
+        let e = SVector::<f64, 2>::new(50.0, -80.0);
+        for _ in 0..200 {
+            let mut unprojected = net.clone();
+            unprojected.learn_gradient(&x(), &e);
+            net.learn(&x(), &e);
+            assert!(net.weight_norm() <= 1.0 + 1e-12, "{}", net.weight_norm());
+            if unprojected.weight_norm() > 1.0 {
+                // Same direction: the projected weights are the unprojected
+                // ones scaled down.
+                let scale = net.weight_norm() / unprojected.weight_norm();
+                assert!((unprojected.w1[(0, 0)] * scale - net.w1[(0, 0)]).abs() < 1e-12);
+            }
+        }
+        assert!(net.frozen().is_none(), "projection instead of freezing");
+        assert!(
+            (net.weight_norm() - 1.0).abs() < 1e-12,
+            "pushed to the ball's surface"
+        );
     }
 }

@@ -297,6 +297,18 @@ pub struct NnConfig {
     pub project_output: bool,
     /// Weight norm past which the NN freezes (output zero). Default 1000. Range > 0.
     pub weight_norm_bound: f64,
+    /// e-modification `kappa` (`crate::compensator::RobustUpdate`); 0 = off
+    /// (default). Range >= 0.
+    pub e_mod_kappa: f64,
+    /// sigma-modification (leakage) `sigma`, dimensionless; 0 = off
+    /// (default). Range >= 0.
+    pub sigma_mod: f64,
+    /// Dead zone on `|Q E2^T s|`: no learning below it; 0 = off (default).
+    /// Range >= 0.
+    pub dead_zone: f64,
+    /// Radius of the norm ball the weights are projected onto; 0 = off
+    /// (default). Range 0 or (0, weight_norm_bound].
+    pub weight_norm_max: f64,
 }
 
 impl Default for NnConfig {
@@ -315,6 +327,10 @@ impl Default for NnConfig {
             gamma2: 0.04,
             project_output: false,
             weight_norm_bound: 1000.0,
+            e_mod_kappa: 0.0,
+            sigma_mod: 0.0,
+            dead_zone: 0.0,
+            weight_norm_max: 0.0,
         }
     }
 }
@@ -514,6 +530,27 @@ impl ControllerConfig {
             nn.weight_norm_bound,
             nn.weight_norm_bound > 0.0,
             "must be > 0",
+        )?;
+        for (key, value) in [
+            ("controller.nn.e_mod_kappa", nn.e_mod_kappa),
+            ("controller.nn.sigma_mod", nn.sigma_mod),
+            ("controller.nn.dead_zone", nn.dead_zone),
+        ] {
+            check(
+                key,
+                value,
+                value >= 0.0 && value.is_finite(),
+                "must be >= 0",
+            )?;
+        }
+        check(
+            "controller.nn.weight_norm_max",
+            nn.weight_norm_max,
+            nn.weight_norm_max >= 0.0 && nn.weight_norm_max <= nn.weight_norm_bound,
+            &format!(
+                "must be 0 (off) or in (0, controller.nn.weight_norm_bound = {}]",
+                nn.weight_norm_bound
+            ),
         )?;
         Ok(())
     }
