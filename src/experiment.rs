@@ -59,6 +59,15 @@ impl Config {
         Ok(config)
     }
 
+    /// Preset `name` with the TOML text `overlay` on top (`origin` names it
+    /// in errors), validated: one point of `nncomp sweep`.
+    pub fn layered_text(name: &str, overlay: &str, origin: &str) -> Result<Self, ConfigError> {
+        let mut config: Self = files::load_layers_text(name, overlay, origin)?;
+        config.trajectory.load_waypoints()?;
+        config.validate()?;
+        Ok(config)
+    }
+
     /// The configuration of one experiment run from the command line:
     /// preset `name` with `overlay` on top, then the command-line overrides
     /// (`--duration`, `--no-nn`), validated together with the error window

@@ -27,6 +27,7 @@ pub mod launcher;
 pub mod list;
 pub mod report;
 pub mod sim;
+pub mod sweep;
 
 pub use nncomp_controller as controller;
 pub use nncomp_core::{model, rt, settings, task_space, trajectory, transport, wire};

@@ -85,6 +85,18 @@ where
     merge_layers(&layers)
 }
 
+/// Preset `name` with the TOML text `overlay` on top (`origin` names it in
+/// errors), read as view `V` (not yet validated).
+pub fn load_layers_text<V>(name: &str, overlay: &str, origin: &str) -> Result<V, ConfigError>
+where
+    V: Serialize + DeserializeOwned + Default,
+{
+    merge_layers(&[
+        (preset_text(name)?.to_owned(), format!("preset `{name}`")),
+        (overlay.to_owned(), origin.to_owned()),
+    ])
+}
+
 /// TOML `text` over the defaults, read as view `V` (tests, tools).
 pub fn from_toml_text<V>(text: &str) -> Result<V, ConfigError>
 where
