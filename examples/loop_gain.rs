@@ -13,10 +13,11 @@
 //!
 //! ```text
 //! cargo run --release --example loop_gain [-- PRESET [SCALE ...]]   (default tuned-case1; scales 0.5 .. 1.6 and "exact")
+//! NNCOMP_FEEDTHROUGH=none cargo run --release --example loop_gain     (with controller.force_feedthrough = "none")
 //! ```
 
 use nalgebra::{Matrix1x2, Vector1, Vector2};
-use nncomp::controller::control_law::Measurement;
+use nncomp::controller::control_law::{ForceFeedthrough, Measurement};
 use nncomp::experiment::Config;
 use nncomp::model::five_bar::FiveBarDynamics;
 use nncomp::model::{invert, RobotDynamics};
@@ -35,7 +36,11 @@ fn closed_form(config: &Config, q: &Vector2<f64>, dq: &Vector2<f64>) -> f64 {
     let m_n = 1.0 / (j * m_inv * j.transpose())[(0, 0)];
     let e2t = e2::<2, 1, 1>().transpose();
     let reduced = ReducedDynamics::new(&nominal, &frame, q, dq);
-    let du = -(nominal.inertia(q) * frame.q_e2t()) * c.lambda2
+    let feedthrough = match c.force_feedthrough {
+        ForceFeedthrough::Measured => -(nominal.inertia(q) * frame.q_e2t()) * c.lambda2,
+        ForceFeedthrough::None => nalgebra::Matrix2x1::zeros(),
+    };
+    let du = feedthrough
         - (reduced.c1 * e2t + frame.q_e2t() * c.k_d) * (c.lambda2 * t)
         + j.transpose() * (c.k_f * t);
     -(m_n * j * m_inv * du)[(0, 0)]
@@ -53,12 +58,18 @@ fn main() {
         .map(|s| (*s).to_owned())
         .collect();
     }
-    println!("{preset}, NN off: one-sample force loop gain along a 12 s run (every 10th sample)");
+    println!(
+        "{preset}, NN off, force_feedthrough {}: one-sample force loop gain along a 12 s run (every 10th sample)",
+        std::env::var("NNCOMP_FEEDTHROUGH").unwrap_or_else(|_| "measured".into())
+    );
     println!("| nominal | perturbed g: min .. max | closed form: min .. max | run |");
     println!("| --- | --- | --- | --- |");
     for scale in &scales {
         let mut config = Config::preset(&preset).expect("preset");
         config.controller.nn.enabled = false;
+        if std::env::var("NNCOMP_FEEDTHROUGH").as_deref() == Ok("none") {
+            config.controller.force_feedthrough = ForceFeedthrough::None;
+        }
         let base = config.controller.nominal;
         config.controller.nominal = if scale == "exact" {
             config.plant.dynamics

@@ -48,6 +48,7 @@ pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunCon
             k_d: c.k_d,
             k_f: c.k_f,
             k_n: c.k_n,
+            force_feedthrough: c.force_feedthrough,
         },
         run.sample_period_s,
         c.nn.wiring(),

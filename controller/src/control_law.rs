@@ -39,6 +39,24 @@ pub struct Gains {
     /// `r_f' = J q' = 0`, but against a compliant wall the law leaves the
     /// normal direction to the wall's own damping.
     pub k_n: f64,
+    /// Whether the measured force error feeds the reference acceleration
+    /// `r_pr''` (eq. 26 differentiated, the paper) or is left out of it
+    /// (docs/ROBUSTNESS.md: it closes a one-sample loop through the wall).
+    pub force_feedthrough: ForceFeedthrough,
+}
+
+/// What `r_pr''` carries of the force error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceFeedthrough {
+    /// `r_pr'' = r_pd'' - Lambda1 (r_p' - r_pd') - Lambda2 (lambda - lambda_d)`,
+    /// the exact derivative of `r_pr'` (the paper).
+    #[default]
+    Measured,
+    /// `r_pr'' = r_pd'' - Lambda1 (r_p' - r_pd')`: the force error still
+    /// bends `r_pr'` through `e_f`, but reaches the torque only through the
+    /// integral, not sample by sample (not in the paper).
+    None,
 }
 
 /// Bounds past which the law refuses to go on (divergence guards).
@@ -551,8 +569,12 @@ where
         };
         let dr_pr = desired.dr_pd - lambda1 * e_p - lambda2 * e_f;
         let s = frame.dr_p - dr_pr;
-        let ddr_pr =
-            desired.ddr_pd - lambda1 * (frame.dr_p - desired.dr_pd) - lambda2 * force_error;
+        let ddr_pr = match self.gains.force_feedthrough {
+            ForceFeedthrough::Measured => {
+                desired.ddr_pd - lambda1 * (frame.dr_p - desired.dr_pd) - lambda2 * force_error
+            }
+            ForceFeedthrough::None => desired.ddr_pd - lambda1 * (frame.dr_p - desired.dr_pd),
+        };
         let r_pr = if self.started {
             self.r_pr + dr_pr * t
         } else {

@@ -12,7 +12,7 @@ use nncomp_core::settings::{
 };
 
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
-use crate::control_law::{NnInput, NnWiring, MAX_TAPS};
+use crate::control_law::{ForceFeedthrough, NnInput, NnWiring, MAX_TAPS};
 use crate::phases::{OnContactLoss, PhaseSettings};
 use crate::plausibility::Plausibility;
 
@@ -67,6 +67,9 @@ pub struct ControllerConfig {
     /// not in the paper, for a compliant wall (docs/REALISM.md). Default 0
     /// (off, the paper's law). Range >= 0.
     pub k_n: f64,
+    /// `measured` (the paper, default): the force error feeds `r_pr''`;
+    /// `none`: it is left out of it (docs/ROBUSTNESS.md).
+    pub force_feedthrough: ForceFeedthrough,
     /// Nominal dynamics `M^`, `C^`, `g^`. Default Case 1, eqs. (49)-(51).
     pub nominal: FiveBarDynamics,
     /// The NN compensator.
@@ -244,6 +247,7 @@ impl Default for ControllerConfig {
             k_d: 1.0,
             k_f: 0.0,
             k_n: 0.0,
+            force_feedthrough: ForceFeedthrough::Measured,
             nominal: FiveBarDynamics::NOMINAL_CASE1,
             nn: NnConfig::default(),
             lost_after_cycles: 50,
