@@ -40,8 +40,7 @@ fn closed_form(config: &Config, q: &Vector2<f64>, dq: &Vector2<f64>) -> f64 {
         ForceFeedthrough::Measured => -(nominal.inertia(q) * frame.q_e2t()) * c.lambda2,
         ForceFeedthrough::None => nalgebra::Matrix2x1::zeros(),
     };
-    let du = feedthrough
-        - (reduced.c1 * e2t + frame.q_e2t() * c.k_d) * (c.lambda2 * t)
+    let du = feedthrough - (reduced.c1 * e2t + frame.q_e2t() * c.k_d) * (c.lambda2 * t)
         + j.transpose() * (c.k_f * t);
     -(m_n * j * m_inv * du)[(0, 0)]
 }

@@ -116,6 +116,107 @@ pub fn plot_figures(
     Ok(written)
 }
 
+/// A heat map into the SVG file `path`: `values[row][column]` over the
+/// labelled columns (x) and rows (y), each cell coloured on a log scale
+/// from `low` (blue) through 1 (white) to `high` (red) and printed; `None`
+/// is drawn grey ("failed").
+pub fn plot_heatmap(
+    path: &Path,
+    caption: &str,
+    (x_name, x_labels): (&str, &[String]),
+    (y_name, y_labels): (&str, &[String]),
+    values: &[Vec<Option<f64>>],
+    (low, high): (f64, f64),
+) -> io::Result<()> {
+    heatmap(
+        path,
+        caption,
+        (x_name, x_labels),
+        (y_name, y_labels),
+        values,
+        (low, high),
+    )
+    .map_err(|e| io::Error::other(format!("{}: {e}", path.display())))
+}
+
+fn heatmap(
+    path: &Path,
+    caption: &str,
+    (x_name, x_labels): (&str, &[String]),
+    (y_name, y_labels): (&str, &[String]),
+    values: &[Vec<Option<f64>>],
+    (low, high): (f64, f64),
+) -> Result<(), Box<dyn std::error::Error>> {
+    let (nx, ny) = (x_labels.len(), y_labels.len());
+    let root =
+        SVGBackend::new(path, (120 + 110 * nx as u32, 120 + 60 * ny as u32)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)?;
+    let xl = x_labels.to_vec();
+    let yl = y_labels.to_vec();
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(nx * 2 + 1)
+        .y_labels(ny * 2 + 1)
+        .x_label_formatter(&|x| {
+            let i = (x - 0.5).round();
+            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+                xl.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&|y| {
+            let i = (y - 0.5).round();
+            if (y - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+                yl.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(x_name)
+        .y_desc(y_name)
+        .draw()?;
+    let colour = |v: f64| {
+        // log scale: low -> blue, 1 -> white, high -> red.
+        let t = if v >= 1.0 {
+            (v.ln() / high.ln()).clamp(0.0, 1.0)
+        } else {
+            -(v.ln() / low.ln()).clamp(0.0, 1.0)
+        };
+        let fade = |c: f64| (255.0 * (1.0 - t.abs()) + c * t.abs()) as u8;
+        if t >= 0.0 {
+            RGBColor(fade(214.0), fade(39.0), fade(40.0))
+        } else {
+            RGBColor(fade(31.0), fade(119.0), fade(180.0))
+        }
+    };
+    for (row, cells) in values.iter().enumerate() {
+        for (col, cell) in cells.iter().enumerate() {
+            let (x, y) = (col as f64, row as f64);
+            let fill = cell.map_or(RGBColor(190, 190, 190), colour);
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x, y), (x + 1.0, y + 1.0)],
+                fill.filled(),
+            )))?;
+            let text = cell.map_or_else(|| "failed".to_owned(), |v| format!("{v:.2}"));
+            chart.draw_series(std::iter::once(Text::new(
+                text,
+                (x + 0.35, y + 0.6),
+                ("sans-serif", 15).into_font(),
+            )))?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
 fn draw(
     path: &Path,
     caption: &str,

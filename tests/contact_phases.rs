@@ -192,6 +192,7 @@ fn an_approach_that_finds_no_wall_stops() {
     let mut config = Config::preset("robust-case1").expect("preset");
     config.plant.initial_gap_m = 0.03;
     config.controller.contact.max_travel_m = 0.02;
+    config.controller.contact.approach_speed_m_s = 0.01;
     config.controller.max_constraint_error_m = 0.05;
     match simulate(&config, "robust-case1", 0.0, false) {
         Err(SimError::Control(ControlFault::NoContact { travel_m, t_s })) => {

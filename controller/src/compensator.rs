@@ -458,6 +458,41 @@ mod tests {
     }
 
     #[test]
+    fn sigma_modification_bounds_weights_driven_by_noise() {
+        // A learning signal of pure noise: the plain gradient's weights
+        // random-walk away, the leaky ones stay near where they started.
+        let run = |sigma_mod: f64| {
+            let mut net = Compensator::<2>::new(CompensatorSpec {
+                gamma1: 50.0,
+                gamma2: 50.0,
+                ..spec(RobustUpdate {
+                    sigma_mod,
+                    ..RobustUpdate::default()
+                })
+            });
+            let mut rng = SplitMix64(3);
+            let mut norms = Vec::new();
+            for k in 0..200_000 {
+                let e = SVector::<f64, 2>::new(rng.next_gaussian(), rng.next_gaussian());
+                net.learn(&x(), &e);
+                if k % 50_000 == 49_999 {
+                    norms.push(net.weight_norm());
+                }
+            }
+            norms
+        };
+        let plain = run(0.0);
+        let leaky = run(5.0);
+        assert!(
+            plain[3] > 2.0 * leaky[3],
+            "plain {plain:?}, leaky {leaky:?}"
+        );
+        eprintln!("plain {plain:?}, leaky {leaky:?}");
+        let bound = leaky.iter().copied().fold(0.0, f64::max);
+        assert!(bound < 0.5, "the leaky norm stays small: {leaky:?}");
+    }
+
+    #[test]
     fn e_modification_leaks_in_proportion_to_the_error() {
         let kappa = 2.0;
         let robust = RobustUpdate {
