@@ -1,5 +1,6 @@
 //! One control cycle (eqs. 24-28 with the NN of eqs. 32, 38-41) and one plant
-//! sample (10 RK4 substeps with projection), each from the same fixed state;
+//! sample (the default 2 RK4 substeps with projection, and the 10 used
+//! before), each from the same fixed state;
 //! and the controller's once-a-second statistics.
 //! Numbers go to docs/PERFORMANCE.md.
 
@@ -61,9 +62,23 @@ fn bench_cycle(c: &mut Criterion) {
         )
     });
 
-    c.bench_function("plant_sample_10_substeps", |b| {
+    assert_eq!(config.plant.substeps, 2, "the default");
+    c.bench_function("plant_sample_default_2_substeps", |b| {
         b.iter_batched_ref(
             || plant.clone(),
+            |plant| {
+                plant.step(black_box(&u)).expect("plant");
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    let mut ten = config.clone();
+    ten.plant.substeps = 10;
+    let mut plant10 = ten.sim_plant();
+    plant10.set_motion(plant.state().q, plant.state().dq);
+    c.bench_function("plant_sample_10_substeps", |b| {
+        b.iter_batched_ref(
+            || plant10.clone(),
             |plant| {
                 plant.step(black_box(&u)).expect("plant");
             },

@@ -112,7 +112,7 @@ fn the_compliant_integrator_converges_at_1e6_n_per_m() {
     for (stiffness, gap) in [("1e5", "0.0"), ("1e6", "0.0"), ("1e6", "0.001")] {
         let text = |substeps: u32| {
             format!(
-                "[plant]\nsubsteps = {substeps}\ninitial_gap_m = {gap}\n[plant.contact]\nmodel = \"compliant\"\nstiffness_n_per_m = {stiffness}\n"
+                "[plant]\ninitial_gap_m = {gap}\n[plant.contact]\nsubsteps = {substeps}\nmodel = \"compliant\"\nstiffness_n_per_m = {stiffness}\n"
             )
         };
         let mut coarse = config(&text(10)).sim_plant();

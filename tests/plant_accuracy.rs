@@ -30,7 +30,7 @@ fn wall_configuration(k: &FiveBarKinematics, r_p: f64) -> Vector2<f64> {
         .unwrap_or_else(|| panic!("r_p = {r_p} must be reachable"))
 }
 
-/// The paper-case1 plant (T = 1 ms, 10 substeps) with the Coriolis
+/// The paper-case1 plant (T = 1 ms, its 2 substeps) with the Coriolis
 /// coefficient `coriolis`, sliding along the wall from `r_p = 0.35 m` at
 /// `speed`.
 fn sliding(coriolis: f64, speed: f64) -> FiveBarPlant {
@@ -305,23 +305,25 @@ fn integrator_converges_at_fourth_order() {
     assert!(errors[0].0 / errors[1].0 < 20.0, "{errors:?}");
 }
 
-/// Item 3, at the configured sample period: the default 10 substeps are
-/// within round-off of 256 substeps. Measured: 4.9e-14 rad (1 substep:
-/// 2.2e-13 rad). The brief asks for 1e-9; the assertion is 1e-11.
+/// Item 3, at the configured sample period: the default substeps (2) are
+/// within round-off of 256 substeps, as 10 were (docs/REPRODUCTION.md has
+/// the table). The brief asks for 1e-9; the assertion is 1e-11.
 #[test]
 fn default_substeps_are_accurate_at_the_configured_period() {
     let config = Config::preset("paper-case1").expect("preset loads");
-    assert_eq!(config.plant.substeps, 10);
+    assert_eq!(config.plant.substeps, 2);
     let period = config.run.sample_period_s;
     let (q_ref, dq_ref, lambda_ref) = forced_motion(period, 256);
     let (q, dq, lambda) = forced_motion(period, config.plant.substeps);
-    let (q1, _, _) = forced_motion(period, 1);
-    println!(
-        "T = {period} s: q error {:e} rad with {} substeps, {:e} rad with 1",
-        (q - q_ref).amax(),
-        config.plant.substeps,
-        (q1 - q_ref).amax()
-    );
+    for n in [1, 2, 3, 5, 10] {
+        let (qn, dqn, lambdan) = forced_motion(period, n);
+        println!(
+            "T = {period} s, {n} substeps: q error {:e} rad, q' error {:e} rad/s, lambda error {:e} N",
+            (qn - q_ref).amax(),
+            (dqn - dq_ref).amax(),
+            (lambdan - lambda_ref).abs()
+        );
+    }
     assert!(
         (q - q_ref).amax() < 1e-11,
         "q error {:e}",

@@ -75,13 +75,22 @@ pub enum BridgeKind {
     Mock,
 }
 
+/// The default RK4 steps per sample on the rigid wall, chosen from the
+/// convergence test (docs/REPRODUCTION.md): at T = 1 ms one step is already
+/// within 2.2e-13 rad of a step 256 times finer; two keep that margin for
+/// sample periods up to a few ms, at a fifth of the cost of the 10 used
+/// before.
+pub const RIGID_SUBSTEPS: u32 = 2;
+
 /// `[plant]`: the runtime's safety settings and the simulated robot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
     /// Which bridge: `sim` (default) or `mock`.
     pub bridge: BridgeKind,
-    /// RK4 steps per sample of the simulator. Default 10. Range [1, 1000].
+    /// RK4 steps per sample of the simulator on the rigid wall. Default
+    /// [`RIGID_SUBSTEPS`]. Range [1, 1000]. (The compliant wall has its
+    /// own, `plant.contact.substeps`.)
     pub substeps: u32,
     /// Initial position along the wall `r_p(0)` in m, at rest. Default 0.35.
     /// Must be reachable on the wall.
@@ -126,7 +135,7 @@ impl Default for PlantConfig {
     fn default() -> Self {
         Self {
             bridge: BridgeKind::Sim,
-            substeps: 10,
+            substeps: RIGID_SUBSTEPS,
             initial_position_m: 0.35,
             initial_gap_m: 0.0,
             contact: ContactConfig::default(),

@@ -63,6 +63,9 @@ pub struct ContactConfig {
     pub impact_speed_m_s: f64,
     /// Kelvin-Voigt: `c`, N s/m. Default 200. Range >= 0.
     pub damping_n_s_per_m: f64,
+    /// Compliant wall: RK4 steps per sample. Default 10 (the stiff wall's
+    /// convergence, docs/REALISM.md). Range [1, 1000].
+    pub substeps: u32,
 }
 
 impl Default for ContactConfig {
@@ -75,6 +78,7 @@ impl Default for ContactConfig {
             restitution: 0.5,
             impact_speed_m_s: 0.1,
             damping_n_s_per_m: 200.0,
+            substeps: 10,
         }
     }
 }
@@ -111,6 +115,12 @@ impl ContactConfig {
             self.damping_n_s_per_m,
             self.damping_n_s_per_m >= 0.0 && self.damping_n_s_per_m.is_finite(),
             "must be >= 0",
+        )?;
+        check(
+            "plant.contact.substeps",
+            self.substeps,
+            (1..=1000).contains(&self.substeps),
+            "must be in [1, 1000]",
         )
     }
 

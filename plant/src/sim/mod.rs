@@ -167,7 +167,7 @@ pub fn plant(plant: &PlantConfig, robot: &FiveBarKinematics, run: &RunConfig) ->
             *robot,
             plant.contact.law(),
             run.sample_period_s,
-            plant.substeps,
+            plant.contact.substeps,
             q0,
         )),
     };
