@@ -70,6 +70,16 @@ fn main() -> Result<(), String> {
             let e = v["summary"]["position_error_rms_m"].as_f64();
             cells.entry((nom, f)).or_insert([None; 2])[usize::from(!nn)] = e;
         }
+        // Lines come in the order the points finished: sort the axes.
+        let number = |label: &str| {
+            label
+                .trim_start_matches('x')
+                .trim_end_matches(" Hz")
+                .parse::<f64>()
+                .unwrap_or(f64::INFINITY)
+        };
+        noms.sort_by(|a, b| number(a).total_cmp(&number(b)));
+        freqs.sort_by(|a, b| number(a).total_cmp(&number(b)));
         let values: Vec<Vec<Option<f64>>> = noms
             .iter()
             .map(|n| {

@@ -157,29 +157,24 @@ fn heatmap(
         .x_label_area_size(45)
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)?;
-    let xl = x_labels.to_vec();
-    let yl = y_labels.to_vec();
+    // Cells span [i, i + 1]: a label at each centre, nothing at the edges.
+    let at_centre = |labels: &[String], v: f64| {
+        let i = (v - 0.5).round();
+        if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+            labels.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    let x_formatter = |x: &f64| at_centre(x_labels, *x);
+    let y_formatter = |y: &f64| at_centre(y_labels, *y);
     chart
         .configure_mesh()
         .disable_mesh()
         .x_labels(nx * 2 + 1)
         .y_labels(ny * 2 + 1)
-        .x_label_formatter(&|x| {
-            let i = (x - 0.5).round();
-            if (x - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
-                xl.get(i as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&|y| {
-            let i = (y - 0.5).round();
-            if (y - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
-                yl.get(i as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&x_formatter)
+        .y_label_formatter(&y_formatter)
         .x_desc(x_name)
         .y_desc(y_name)
         .draw()?;

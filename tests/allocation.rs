@@ -71,6 +71,19 @@ fn allocations_in(f: impl FnOnce()) -> usize {
 const WARM_UP: u64 = 10;
 const CYCLES: u64 = 5000;
 
+/// The allocations of `CYCLES` closed-loop cycles of `config` from its
+/// start (no warm-up: the first cycles count too), and the law after them.
+fn closed_loop_allocations(config: &Config) -> (usize, nncomp::controller::build::FiveBarLaw) {
+    let mut plant = config.sim_plant();
+    let mut law = config.control_law();
+    let n = allocations_in(|| {
+        for _ in 0..CYCLES {
+            black_box(sim::closed_loop_step(config, &mut plant, &mut law).expect("closed loop"));
+        }
+    });
+    (n, law)
+}
+
 /// Builds the plant and law of `preset` (NN on or off), warms up, then
 /// counts the allocations of `CYCLES` cycles of `law.update` + `plant.step`.
 fn allocations_per_run(preset: &str, nn: bool) -> usize {
@@ -136,13 +149,7 @@ fn control_cycle_does_not_allocate() {
         "[plant.sensors]\nforce_noise_sigma_n = 0.05\nforce_resolution_n = 0.003125\nencoder_counts_per_rev = 131072\nvelocity = \"differenced\"\n[controller]\ntorque_rate_limit_nm_per_s = 1000.0\n[controller.filters]\nforce_cutoff_hz = 100.0\nvelocity_cutoff_hz = 200.0\n",
     )
     .expect("config");
-    let mut plant = config.sim_plant();
-    let mut law = config.control_law();
-    let n = allocations_in(|| {
-        for _ in 0..CYCLES {
-            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
-        }
-    });
+    let (n, _) = closed_loop_allocations(&config);
     assert_eq!(
         n, 0,
         "sensors, filters and rate limit on: {n} allocations in {CYCLES} cycles"
@@ -154,13 +161,7 @@ fn control_cycle_does_not_allocate() {
     let mut config = Config::preset("robust-case1").expect("preset");
     config.trajectory.force_profile = nncomp::trajectory::ForceProfile::Steps;
     config.trajectory.force_steps = vec![[1.0, 0.0], [2.0, 10.0]];
-    let mut plant = config.sim_plant();
-    let mut law = config.control_law();
-    let n = allocations_in(|| {
-        for _ in 0..CYCLES {
-            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
-        }
-    });
+    let (n, law) = closed_loop_allocations(&config);
     let phases = law.phases().expect("robust-case1 runs the phases");
     assert_eq!(
         (phases.contacts_made(), phases.contacts_lost()),
@@ -174,13 +175,7 @@ fn control_cycle_does_not_allocate() {
         "[controller.nn]\ne_mod_kappa = 1.0\nsigma_mod = 0.1\ndead_zone = 1e-4\nweight_norm_max = 1.0\n",
     )
     .expect("config");
-    let mut plant = config.sim_plant();
-    let mut law = config.control_law();
-    let n = allocations_in(|| {
-        for _ in 0..CYCLES {
-            black_box(sim::closed_loop_step(&config, &mut plant, &mut law).expect("closed loop"));
-        }
-    });
+    let (n, law) = closed_loop_allocations(&config);
     assert!(law.nn_weight_norm() > 0.0 && law.nn_weight_norm() <= 1.0);
     assert_eq!(n, 0, "robust NN update: {n} allocations in {CYCLES} cycles");
 

@@ -274,7 +274,10 @@ impl<const N: usize> Compensator<N> {
 
     /// Eqs. (38)-(41) with a leakage term: every weight also moves by
     /// `-T Gamma leak W` (sigma- and e-modification, [`RobustUpdate`]),
-    /// `W` from before this update.
+    /// `W` from before this update. A loop of its own beside
+    /// [`Self::learn_gradient`], so that with the robust terms off the
+    /// paper's step keeps its exact floating-point expression (and the
+    /// presets their numbers to the last bit).
     fn learn_with_leakage(&mut self, x: &SVector<f64, MAX_INPUTS>, e: &SVector<f64, N>, leak: f64) {
         let (f, f_prime) = self.hidden_layer(x);
         let k1 = self.spec.sample_period_s * self.spec.gamma1;
