@@ -383,8 +383,8 @@ pub fn approach_torque<D: RobotDynamics<N>, const N: usize, const M: usize, cons
             - k_p * (frame.r_p[i] - desired.r_pd[i]);
     }
     let ddq = frame.q_map * a + frame.q_map_dot * dr;
-    let m: SMatrix<f64, N, N> = nominal.inertia(q);
-    m * ddq + nominal.coriolis(q, dq) * dq + nominal.gravity(q)
+    let m: SMatrix<f64, N, N> = nominal.inertia_trig(q, &frame.trig);
+    m * ddq + nominal.coriolis_trig(q, dq, &frame.trig) * dq + nominal.gravity(q)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::model::{invert, ConstraintKinematics, RobotDynamics};
+use crate::model::{invert, ConstraintKinematics, JointTrig, RobotDynamics};
 
 /// The configuration is (numerically) singular: `Jq = [J; P]` has no inverse.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -53,6 +53,9 @@ pub struct TaskFrame<const N: usize, const M: usize, const P: usize> {
     pub q_map: SMatrix<f64, N, N>,
     /// `dQ/dt = -Q (dJq/dt) Q` (the derivative of a matrix inverse; see NOTES.md).
     pub q_map_dot: SMatrix<f64, N, N>,
+    /// The configuration's sines and cosines, computed once for all of the
+    /// above and for the dynamics evaluated at the same `q`.
+    pub trig: JointTrig<N>,
 }
 
 impl<const N: usize, const M: usize, const P: usize> TaskFrame<N, M, P> {
@@ -63,23 +66,25 @@ impl<const N: usize, const M: usize, const P: usize> TaskFrame<N, M, P> {
         dq: &SVector<f64, N>,
     ) -> Result<Self, SingularConfiguration> {
         const { assert!(N == M + P, "a robot needs N = M + P") };
-        let j = kinematics.constraint_jacobian(q);
-        let p = kinematics.task_jacobian(q);
-        let j_dot = kinematics.constraint_jacobian_dot(q, dq);
-        let p_dot = kinematics.task_jacobian_dot(q, dq);
+        let trig = JointTrig::of(q);
+        let j = kinematics.constraint_jacobian_trig(q, &trig);
+        let p = kinematics.task_jacobian_trig(q, &trig);
+        let j_dot = kinematics.constraint_jacobian_dot_trig(q, dq, &trig);
+        let p_dot = kinematics.task_jacobian_dot_trig(q, dq, &trig);
         let jq = stack_rows(&j, &p);
         let jq_dot = stack_rows(&j_dot, &p_dot);
         let q_map = invert(&jq).ok_or(SingularConfiguration {
             q: [q[0], if N > 1 { q[1] } else { 0.0 }],
         })?;
         Ok(Self {
-            r_f: kinematics.constraint(q),
-            r_p: kinematics.task_position(q),
+            r_f: kinematics.constraint_trig(q, &trig),
+            r_p: kinematics.task_position_trig(q, &trig),
             dr_p: p * dq,
             j,
             jq,
             q_map,
             q_map_dot: -(q_map * jq_dot * q_map),
+            trig,
         })
     }
 
@@ -113,6 +118,8 @@ impl<const N: usize, const M: usize, const P: usize> TaskFrame<N, M, P> {
 /// Reduced dynamics in task coordinates, eqs. (13)-(18).
 #[derive(Debug, Clone, Copy)]
 pub struct ReducedDynamics<const N: usize> {
+    /// `M(q)`, eq. (1).
+    pub mass: SMatrix<f64, N, N>,
     /// `C1 = M dQ/dt + C Q`, eq. (14) as corrected in NOTES.md.
     pub c1: SMatrix<f64, N, N>,
     /// `Mbar = Q^T M Q`, eq. (16).
@@ -131,10 +138,11 @@ impl<const N: usize> ReducedDynamics<N> {
         q: &SVector<f64, N>,
         dq: &SVector<f64, N>,
     ) -> Self {
-        let mass = dynamics.inertia(q);
-        let c1 = mass * frame.q_map_dot + dynamics.coriolis(q, dq) * frame.q_map;
+        let mass = dynamics.inertia_trig(q, &frame.trig);
+        let c1 = mass * frame.q_map_dot + dynamics.coriolis_trig(q, dq, &frame.trig) * frame.q_map;
         let qt = frame.q_map.transpose();
         Self {
+            mass,
             c1,
             m_bar: qt * mass * frame.q_map,
             c_bar: qt * c1,

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix1x2, Matrix2, Vector1, Vector2};
 use serde::{Deserialize, Serialize};
 
-use super::{ConstraintKinematics, RobotDynamics};
+use super::{ConstraintKinematics, JointTrig, RobotDynamics};
 
 /// Printed Coriolis coefficient of eq. (44). It disagrees with the `0.467` of
 /// eq. (43), breaks Property 2 and makes the unforced robot gain or lose
@@ -94,6 +94,27 @@ impl RobotDynamics<2> for FiveBarDynamics {
     fn inertia_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix2<f64> {
         let off = self.m12 * (q[1] - q[0]).sin() * (dq[1] - dq[0]);
         Matrix2::new(0.0, off, off, 0.0)
+    }
+
+    /// Eq. (43) with `cos(q2 - q1) = cos q2 cos q1 + sin q2 sin q1`.
+    #[inline]
+    fn inertia_trig(&self, _q: &Vector2<f64>, t: &JointTrig<2>) -> Matrix2<f64> {
+        let cos_d = t.cos[1] * t.cos[0] + t.sin[1] * t.sin[0];
+        let off = -self.m12 * cos_d;
+        Matrix2::new(self.m11, off, off, self.m22)
+    }
+
+    /// Eq. (44) with `sin(q2 - q1) = sin q2 cos q1 - cos q2 sin q1`.
+    #[inline]
+    fn coriolis_trig(
+        &self,
+        _q: &Vector2<f64>,
+        dq: &Vector2<f64>,
+        t: &JointTrig<2>,
+    ) -> Matrix2<f64> {
+        let sin_d = t.sin[1] * t.cos[0] - t.cos[1] * t.sin[0];
+        let k = self.coriolis * sin_d;
+        Matrix2::new(0.0, k * dq[1], -k * dq[0], 0.0)
     }
 }
 
@@ -207,6 +228,52 @@ impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
         )
     }
 
+    #[inline]
+    fn constraint_trig(&self, _q: &Vector2<f64>, t: &JointTrig<2>) -> Vector1<f64> {
+        Vector1::new(self.link1_m * t.cos[0] - self.link2_m * t.cos[1] - self.wall_x_m)
+    }
+
+    #[inline]
+    fn constraint_jacobian_trig(&self, _q: &Vector2<f64>, t: &JointTrig<2>) -> Matrix1x2<f64> {
+        Matrix1x2::new(-self.link1_m * t.sin[0], self.link2_m * t.sin[1])
+    }
+
+    #[inline]
+    fn constraint_jacobian_dot_trig(
+        &self,
+        _q: &Vector2<f64>,
+        dq: &Vector2<f64>,
+        t: &JointTrig<2>,
+    ) -> Matrix1x2<f64> {
+        Matrix1x2::new(
+            -self.link1_m * t.cos[0] * dq[0],
+            self.link2_m * t.cos[1] * dq[1],
+        )
+    }
+
+    #[inline]
+    fn task_position_trig(&self, _q: &Vector2<f64>, t: &JointTrig<2>) -> Vector1<f64> {
+        Vector1::new(self.link1_m * t.sin[0] - self.link2_m * t.sin[1])
+    }
+
+    #[inline]
+    fn task_jacobian_trig(&self, _q: &Vector2<f64>, t: &JointTrig<2>) -> Matrix1x2<f64> {
+        Matrix1x2::new(self.link1_m * t.cos[0], -self.link2_m * t.cos[1])
+    }
+
+    #[inline]
+    fn task_jacobian_dot_trig(
+        &self,
+        _q: &Vector2<f64>,
+        dq: &Vector2<f64>,
+        t: &JointTrig<2>,
+    ) -> Matrix1x2<f64> {
+        Matrix1x2::new(
+            -self.link1_m * t.sin[0] * dq[0],
+            self.link2_m * t.sin[1] * dq[1],
+        )
+    }
+
     /// Closed form. With `delta = q1 - q2` the end effector is
     /// `p = R(q1) [l1 - l2 cos delta, l2 sin delta]`, so
     /// `cos delta = (l1^2 + l2^2 - |p|^2) / (2 l1 l2)` and
@@ -250,5 +317,34 @@ mod tests {
         assert!(k
             .inverse_kinematics_on_constraint(&Vector1::new(f64::NAN))
             .is_none());
+    }
+
+    #[test]
+    fn the_shared_trigonometry_gives_the_same_terms() {
+        // Over a grid of configurations and velocities, every `*_trig`
+        // method equals its plain counterpart to round-off.
+        let (d, k) = (FiveBarDynamics::PAPER, FiveBarKinematics::PAPER);
+        let mut worst: f64 = 0.0;
+        for i in 0..40 {
+            for j in 0..40 {
+                let q = Vector2::new(-3.0 + 0.15 * f64::from(i), -3.0 + 0.155 * f64::from(j));
+                let dq = Vector2::new(0.7 - 0.05 * f64::from(j), -1.1 + 0.06 * f64::from(i));
+                let t = JointTrig::of(&q);
+                let diffs = [
+                    (d.inertia_trig(&q, &t) - d.inertia(&q)).amax(),
+                    (d.coriolis_trig(&q, &dq, &t) - d.coriolis(&q, &dq)).amax(),
+                    (k.constraint_trig(&q, &t) - k.constraint(&q)).amax(),
+                    (k.constraint_jacobian_trig(&q, &t) - k.constraint_jacobian(&q)).amax(),
+                    (k.constraint_jacobian_dot_trig(&q, &dq, &t)
+                        - k.constraint_jacobian_dot(&q, &dq))
+                    .amax(),
+                    (k.task_position_trig(&q, &t) - k.task_position(&q)).amax(),
+                    (k.task_jacobian_trig(&q, &t) - k.task_jacobian(&q)).amax(),
+                    (k.task_jacobian_dot_trig(&q, &dq, &t) - k.task_jacobian_dot(&q, &dq)).amax(),
+                ];
+                worst = diffs.iter().copied().fold(worst, f64::max);
+            }
+        }
+        assert!(worst < 1e-15, "largest difference {worst:e}");
     }
 }

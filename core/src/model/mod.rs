@@ -15,6 +15,31 @@ pub mod five_bar;
 
 use nalgebra::{SMatrix, SVector};
 
+/// The sines and cosines of one configuration's joint angles, computed once
+/// and shared by every term that needs them (the `*_trig` methods of the
+/// traits below): an integrator stage evaluates `M`, `C`, `J`, `dJ/dt`
+/// and the kinematics at the same `q`. Real-time safe.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTrig<const N: usize> {
+    /// `sin q_i`.
+    pub sin: SVector<f64, N>,
+    /// `cos q_i`.
+    pub cos: SVector<f64, N>,
+}
+
+impl<const N: usize> JointTrig<N> {
+    /// The sines and cosines of `q`.
+    #[inline]
+    pub fn of(q: &SVector<f64, N>) -> Self {
+        let mut sin = SVector::<f64, N>::zeros();
+        let mut cos = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            (sin[i], cos[i]) = q[i].sin_cos();
+        }
+        Self { sin, cos }
+    }
+}
+
 /// Rigid-body dynamics of an `N`-joint manipulator, eq. (1):
 /// `M(q) q'' + C(q, q') q' + g(q) = f + u`.
 pub trait RobotDynamics<const N: usize> {
@@ -32,6 +57,27 @@ pub trait RobotDynamics<const N: usize> {
     /// Time derivative of the inertia matrix, `dM/dt = sum_k dM/dq_k q'_k`.
     /// Needed by the Property 2 check and by nothing on the control path.
     fn inertia_dot(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SMatrix<f64, N, N>;
+
+    /// `M(q)` from the configuration's precomputed trigonometry; by default
+    /// [`Self::inertia`]. A robot overrides it to share `t`.
+    #[inline]
+    fn inertia_trig(&self, q: &SVector<f64, N>, t: &JointTrig<N>) -> SMatrix<f64, N, N> {
+        let _ = t;
+        self.inertia(q)
+    }
+
+    /// `C(q, q')` from the precomputed trigonometry; by default
+    /// [`Self::coriolis`].
+    #[inline]
+    fn coriolis_trig(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        t: &JointTrig<N>,
+    ) -> SMatrix<f64, N, N> {
+        let _ = t;
+        self.coriolis(q, dq)
+    }
 }
 
 /// Holonomic constraint and task coordinates of a robot in contact,
@@ -66,6 +112,68 @@ pub trait ConstraintKinematics<const N: usize, const M: usize, const P: usize> {
     /// A joint configuration with `Theta(q) = 0` and `Psi(h(q)) = r_p`, or
     /// `None` when the point is out of reach or singular.
     fn inverse_kinematics_on_constraint(&self, r_p: &SVector<f64, P>) -> Option<SVector<f64, N>>;
+
+    /// `Theta(q)` from the precomputed trigonometry; by default
+    /// [`Self::constraint`].
+    #[inline]
+    fn constraint_trig(&self, q: &SVector<f64, N>, t: &JointTrig<N>) -> SVector<f64, M> {
+        let _ = t;
+        self.constraint(q)
+    }
+
+    /// `J(q)` from the precomputed trigonometry; by default
+    /// [`Self::constraint_jacobian`].
+    #[inline]
+    fn constraint_jacobian_trig(
+        &self,
+        q: &SVector<f64, N>,
+        t: &JointTrig<N>,
+    ) -> SMatrix<f64, M, N> {
+        let _ = t;
+        self.constraint_jacobian(q)
+    }
+
+    /// `Psi(h(q))` from the precomputed trigonometry; by default
+    /// [`Self::task_position`].
+    #[inline]
+    fn task_position_trig(&self, q: &SVector<f64, N>, t: &JointTrig<N>) -> SVector<f64, P> {
+        let _ = t;
+        self.task_position(q)
+    }
+
+    /// `P(q)` from the precomputed trigonometry; by default
+    /// [`Self::task_jacobian`].
+    #[inline]
+    fn task_jacobian_trig(&self, q: &SVector<f64, N>, t: &JointTrig<N>) -> SMatrix<f64, P, N> {
+        let _ = t;
+        self.task_jacobian(q)
+    }
+
+    /// `dP/dt` from the precomputed trigonometry; by default
+    /// [`Self::task_jacobian_dot`].
+    #[inline]
+    fn task_jacobian_dot_trig(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        t: &JointTrig<N>,
+    ) -> SMatrix<f64, P, N> {
+        let _ = t;
+        self.task_jacobian_dot(q, dq)
+    }
+
+    /// `dJ/dt` from the precomputed trigonometry; by default
+    /// [`Self::constraint_jacobian_dot`].
+    #[inline]
+    fn constraint_jacobian_dot_trig(
+        &self,
+        q: &SVector<f64, N>,
+        dq: &SVector<f64, N>,
+        t: &JointTrig<N>,
+    ) -> SMatrix<f64, M, N> {
+        let _ = t;
+        self.constraint_jacobian_dot(q, dq)
+    }
 }
 
 /// Inverse of a small square matrix by Gauss-Jordan elimination with partial

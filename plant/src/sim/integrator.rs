@@ -29,7 +29,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use nncomp_core::model::{invert, ConstraintKinematics, RobotDynamics};
+use nncomp_core::model::{invert, ConstraintKinematics, JointTrig, RobotDynamics};
 
 /// Why a plant step could not be taken. The state is left as it was.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -196,10 +196,13 @@ where
         dq: &Vector<N>,
         u: &Vector<N>,
     ) -> Option<(Vector<N>, Vector<M>)> {
-        let m_inv = invert(&self.dynamics.inertia(q))?;
-        let j = self.kinematics.constraint_jacobian(q);
-        let j_dot = self.kinematics.constraint_jacobian_dot(q, dq);
-        let free = u - self.dynamics.coriolis(q, dq) * dq - self.dynamics.gravity(q);
+        // One evaluation of the configuration's sines and cosines for M, C,
+        // J and dJ/dt (issue 13).
+        let t = JointTrig::of(q);
+        let m_inv = invert(&self.dynamics.inertia_trig(q, &t))?;
+        let j = self.kinematics.constraint_jacobian_trig(q, &t);
+        let j_dot = self.kinematics.constraint_jacobian_dot_trig(q, dq, &t);
+        let free = u - self.dynamics.coriolis_trig(q, dq, &t) * dq - self.dynamics.gravity(q);
         let schur = j * m_inv * j.transpose();
         let lambda = -(invert(&schur)? * (j * m_inv * free + j_dot * dq));
         Some((m_inv * (free + j.transpose() * lambda), lambda))
@@ -207,19 +210,21 @@ where
 
     /// Projects `(q, q')` onto `Theta(q) = 0`, `J q' = 0` (see module docs).
     fn project(&self, mut q: Vector<N>, dq: Vector<N>) -> (Vector<N>, Vector<N>) {
+        let mut t = JointTrig::of(&q);
         for _ in 0..6 {
-            let phi = self.kinematics.constraint(&q);
+            let phi = self.kinematics.constraint_trig(&q, &t);
             if phi.amax() < 1e-15 {
                 break;
             }
-            let j = self.kinematics.constraint_jacobian(&q);
+            let j = self.kinematics.constraint_jacobian_trig(&q, &t);
             let Some(jjt_inv) = invert::<M>(&(j * j.transpose())) else {
                 break;
             };
             q -= j.transpose() * (jjt_inv * phi);
+            t = JointTrig::of(&q);
         }
-        let j = self.kinematics.constraint_jacobian(&q);
-        let dq = match invert(&self.dynamics.inertia(&q)) {
+        let j = self.kinematics.constraint_jacobian_trig(&q, &t);
+        let dq = match invert(&self.dynamics.inertia_trig(&q, &t)) {
             Some(m_inv) => {
                 let schur: SMatrix<f64, M, M> = j * m_inv * j.transpose();
                 match invert(&schur) {
