@@ -191,41 +191,35 @@ impl ConstraintKinematics<2, 1, 1> for FiveBarKinematics {
     /// First row of eq. (47): `r_f = x - wall_x`.
     #[inline]
     fn constraint(&self, q: &Vector2<f64>) -> Vector1<f64> {
-        Vector1::new(self.forward_kinematics(q)[0] - self.wall_x_m)
+        self.constraint_trig(q, &JointTrig::of(q))
     }
 
     /// `J(q) = [-l1 sin q1, l2 sin q2]` (Section 5).
     #[inline]
     fn constraint_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
-        Matrix1x2::new(-self.link1_m * q[0].sin(), self.link2_m * q[1].sin())
+        self.constraint_jacobian_trig(q, &JointTrig::of(q))
     }
 
     #[inline]
     fn constraint_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
-        Matrix1x2::new(
-            -self.link1_m * q[0].cos() * dq[0],
-            self.link2_m * q[1].cos() * dq[1],
-        )
+        self.constraint_jacobian_dot_trig(q, dq, &JointTrig::of(q))
     }
 
     /// Eq. (48): `r_p = y`.
     #[inline]
     fn task_position(&self, q: &Vector2<f64>) -> Vector1<f64> {
-        Vector1::new(self.forward_kinematics(q)[1])
+        self.task_position_trig(q, &JointTrig::of(q))
     }
 
     /// `P(q) = [l1 cos q1, -l2 cos q2]`, eq. (9).
     #[inline]
     fn task_jacobian(&self, q: &Vector2<f64>) -> Matrix1x2<f64> {
-        Matrix1x2::new(self.link1_m * q[0].cos(), -self.link2_m * q[1].cos())
+        self.task_jacobian_trig(q, &JointTrig::of(q))
     }
 
     #[inline]
     fn task_jacobian_dot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Matrix1x2<f64> {
-        Matrix1x2::new(
-            -self.link1_m * q[0].sin() * dq[0],
-            self.link2_m * q[1].sin() * dq[1],
-        )
+        self.task_jacobian_dot_trig(q, dq, &JointTrig::of(q))
     }
 
     #[inline]
@@ -322,7 +316,8 @@ mod tests {
     #[test]
     fn the_shared_trigonometry_gives_the_same_terms() {
         // Over a grid of configurations and velocities, every `*_trig`
-        // method equals its plain counterpart to round-off.
+        // method equals its plain counterpart to round-off (the kinematics'
+        // plain methods are the trig ones; M and C use the identities).
         let (d, k) = (FiveBarDynamics::PAPER, FiveBarKinematics::PAPER);
         let mut worst: f64 = 0.0;
         for i in 0..40 {
