@@ -13,7 +13,7 @@ use nncomp::experiment::Config;
 use nncomp::sim::{simulate, Sample, SimError};
 use nncomp::trajectory::ForceProfile;
 use nncomp::wire::phase;
-use support::{instance, log_message, run_ok, shared, Proc, Scratch, CONTROLLER, NNCOMP, PLANT};
+use support::{instance, log_message, run_ok, shared, Proc, Scratch, CONTROLLER, PLANT};
 
 /// The largest per-joint change of the commanded torque from sample `k - 1` to `k`.
 fn step(samples: &[Sample], k: usize) -> f64 {
@@ -249,7 +249,6 @@ fn lockstep_with_phases_equals_the_simulation_and_reports_the_loss() {
     // (a monitor reads with safe overflow).
     let name = instance("phases-rec");
     let csv_path = scratch.path("live.csv");
-    let csv = csv_path.to_str().unwrap();
     let mut plant = Proc::spawn(
         &scratch,
         "plant",
@@ -263,23 +262,7 @@ fn lockstep_with_phases_equals_the_simulation_and_reports_the_loss() {
             "--json",
         ],
     );
-    let mut recorder = Proc::spawn(
-        &scratch,
-        "recorder",
-        NNCOMP,
-        &[
-            "record",
-            "--instance",
-            &name,
-            "--csv",
-            csv,
-            "--idle-timeout",
-            "1",
-        ],
-    );
-    recorder.wait_for_log("the recorder subscribed", |line| {
-        line.starts_with("recording ")
-    });
+    let mut recorder = support::start_recorder(&scratch, &name, &csv_path);
     let controller = run_ok(
         &scratch,
         "controller",

@@ -94,23 +94,7 @@ fn nncomp_list_finds_a_named_run_and_a_late_recorder_gets_the_history() {
     let monitor = MonitorPorts::open(&name).expect("a monitor");
     let joined_ns = monotonic_ns();
     let csv = scratch.path("late.csv");
-    let mut recorder = Proc::spawn(
-        &scratch,
-        "recorder",
-        NNCOMP,
-        &[
-            "record",
-            "--instance",
-            &name,
-            "--csv",
-            csv.to_str().expect("utf-8 path"),
-            "--idle-timeout",
-            "1",
-        ],
-    );
-    recorder.wait_for_log("the recorder subscribed", |line| {
-        line.starts_with("recording ")
-    });
+    let mut recorder = support::start_recorder(&scratch, &name, &csv);
     // SAFETY: as above.
     unsafe { libc::kill(plant, libc::SIGCONT) };
     let mut seen = Vec::new();

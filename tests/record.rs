@@ -18,26 +18,7 @@ fn record_writes_the_telemetry_of_a_run_and_plot_draws_it() {
         PLANT,
         &["--instance", &name, "--no-watchdog", "--json"],
     );
-    let mut recorder = Proc::spawn(
-        &scratch,
-        "recorder",
-        NNCOMP,
-        &[
-            "record",
-            "--instance",
-            &name,
-            "--csv",
-            csv,
-            "--idle-timeout",
-            "1",
-        ],
-    );
-    // The recorder subscribes before the controller publishes, so that it
-    // sees the whole run (a late one would start with the last 1000 samples,
-    // tests/monitoring.rs): it says so once its subscriber exists.
-    recorder.wait_for_log("the recorder subscribed", |line| {
-        line.starts_with("recording ")
-    });
+    let mut recorder = support::start_recorder(&scratch, &name, &csv_path);
     run_ok(
         &scratch,
         "controller",

@@ -314,6 +314,31 @@ impl Drop for Proc {
     }
 }
 
+/// Starts `nncomp record --instance NAME --csv CSV --idle-timeout 1` and
+/// waits until its subscriber exists (it says so), so that it sees the
+/// run's samples from the start (a late one would start with the last 1000
+/// samples, tests/monitoring.rs).
+pub fn start_recorder(scratch: &Scratch, instance: &str, csv: &std::path::Path) -> Proc {
+    let mut recorder = Proc::spawn(
+        scratch,
+        "recorder",
+        NNCOMP,
+        &[
+            "record",
+            "--instance",
+            instance,
+            "--csv",
+            csv.to_str().expect("utf-8 path"),
+            "--idle-timeout",
+            "1",
+        ],
+    );
+    recorder.wait_for_log("the recorder subscribed", |line| {
+        line.starts_with("recording ")
+    });
+    recorder
+}
+
 /// Runs a command to its end and requires exit status 0.
 pub fn run_ok(scratch: &Scratch, label: &str, program: &str, args: &[&str]) -> Proc {
     let mut p = Proc::spawn(scratch, label, program, args);
