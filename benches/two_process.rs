@@ -2,6 +2,11 @@
 //! second) and the round trip state -> command -> state, against the same
 //! experiment in one process. Prints numbers; asserts nothing.
 //!
+//! The second part times the user's whole command, `nncomp run --lockstep`
+//! (the launcher, both daemons' start-up and tear-down), for a short and a
+//! long run and an almost empty one, interleaved, so that the fixed cost and
+//! the cost per cycle can be told apart.
+//!
 //! `cargo bench --bench two_process`
 
 use std::process::{Command, Stdio};
@@ -11,6 +16,9 @@ use nncomp::experiment::Config;
 
 const RUNS: usize = 5;
 const DURATION_S: f64 = 20.0;
+/// The whole-command durations: almost nothing (the fixed cost), the
+/// paper's 12 s, and a long run.
+const WHOLE_COMMAND_S: [f64; 3] = [0.01, 12.0, 120.0];
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -90,5 +98,44 @@ fn main() {
     println!(
         "  ratio two-process cycle / in-process cycle: {:.2}",
         cycle / in_process
+    );
+
+    whole_command();
+}
+
+/// `nncomp run --lockstep --duration D` timed from spawn to exit, the
+/// durations interleaved round by round.
+fn whole_command() {
+    let mut wall_s: Vec<Vec<f64>> = vec![Vec::new(); WHOLE_COMMAND_S.len()];
+    for round in 0..RUNS {
+        for (k, duration) in WHOLE_COMMAND_S.iter().enumerate() {
+            let instance = format!("bench-whole-{}-{round}-{k}", std::process::id());
+            let t = Instant::now();
+            let status = Command::new(env!("CARGO_BIN_EXE_nncomp"))
+                .args(["run", "--lockstep", "--instance", &instance])
+                .args(["--duration", &duration.to_string()])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .status()
+                .expect("nncomp run starts");
+            assert!(status.success(), "nncomp run --lockstep failed: {status}");
+            wall_s[k].push(t.elapsed().as_secs_f64());
+        }
+    }
+    let medians: Vec<f64> = wall_s.into_iter().map(median).collect();
+    let fixed = medians[0];
+    println!("nncomp run --lockstep, whole command, {RUNS} interleaved rounds, medians:");
+    for (duration, wall) in WHOLE_COMMAND_S.iter().zip(&medians).skip(1) {
+        println!(
+            "  {duration:>5} s simulated: {:.1} ms, {:.0}x real time; without the fixed cost {:.2} us per cycle",
+            wall * 1e3,
+            duration / wall,
+            (wall - fixed) * 1e3 / duration
+        );
+    }
+    println!(
+        "  fixed cost (a {} s run: spawn, start-up, tear-down): {:.1} ms",
+        WHOLE_COMMAND_S[0],
+        fixed * 1e3
     );
 }
