@@ -292,17 +292,19 @@ def open_ports(instance):
     def event(name):
         return node.service_builder(iox2.ServiceName.new(name)).event().open_or_create()
 
-    state_service = pubsub(names["joint_state"], JointState, 2, 4, 1)
-    command_service = pubsub(names["torque_command"], TorqueCommand, 4, 16, 0)
+    # subscriber_max_buffer_size is 4096 on all three (room for a
+    # recorder); this plant's own command subscriber asks for 16.
+    state_service = pubsub(names["joint_state"], JointState, 2, 4096, 1)
+    command_service = pubsub(names["torque_command"], TorqueCommand, 4, 4096, 0)
     # Not used here; opened like the Rust plant does, so that the service
     # exists with the contract's settings whoever comes first.
-    telemetry_service = pubsub(names["telemetry"], Telemetry, 2, 1024, 1000)
+    telemetry_service = pubsub(names["telemetry"], Telemetry, 2, 4096, 1000)
 
     ports = {
         "node": node,
         "services": (state_service, command_service, telemetry_service),
         "state": state_service.publisher_builder().create(),
-        "commands": command_service.subscriber_builder().create(),
+        "commands": command_service.subscriber_builder().buffer_size(16).create(),
         "state_ready": event(names["state_ready"]).notifier_builder().create(),
         "command_ready": event(names["command_ready"]).listener_builder().create(),
     }

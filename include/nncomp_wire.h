@@ -102,10 +102,19 @@
 
 /* ---- Quality of service of the publish-subscribe services ------------- */
 
-/* subscriber_max_buffer_size */
+/* subscriber_max_buffer_size, the same on all three services (room for a
+ * recorder's subscribers; docs/CONTRACT.md, Quality of service) */
+#define NNCOMP_MONITOR_BUFFER 4096
+/* the buffer_size a subscriber asks for: the controller on joint_state,
+ * the plant on torque_command, a live view on telemetry */
 #define NNCOMP_STATE_BUFFER 4
 #define NNCOMP_COMMAND_BUFFER 16
 #define NNCOMP_TELEMETRY_BUFFER 1024
+/* the timing service (controller to monitors, once a second): buffer,
+ * publishers, history */
+#define NNCOMP_TIMING_BUFFER 16
+#define NNCOMP_MAX_TIMING_PUBLISHERS 2
+#define NNCOMP_TIMING_HISTORY 1
 /* max_publishers */
 #define NNCOMP_MAX_STATE_PUBLISHERS 2
 #define NNCOMP_MAX_COMMAND_PUBLISHERS 4

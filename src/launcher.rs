@@ -29,6 +29,9 @@ pub struct RunRequest {
     pub csv: Option<PathBuf>,
     /// Instance name; a fresh one when `None`.
     pub instance: Option<String>,
+    /// MCAP file written by a recorder process (`nncomp record --mcap`)
+    /// started before the daemons and stopped after them.
+    pub mcap: Option<PathBuf>,
 }
 
 /// The directory holding the daemons: the one of the running executable.
@@ -142,13 +145,96 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-/// Runs plant and controller to the end of the configured duration.
-/// `stop` (set by SIGINT/SIGTERM) is forwarded: the daemons get SIGTERM and
-/// stop cleanly.
+/// A recorder process (`nncomp record --mcap FILE --ready`), subscribed
+/// before it is returned.
+struct Recorder {
+    child: Child,
+    rest: std::thread::JoinHandle<String>,
+}
+
+impl Recorder {
+    fn start(instance: &str, mcap: &Path) -> Result<Self, String> {
+        use std::io::BufRead;
+        let program = daemon_path("nncomp")?;
+        let mut child = Command::new(&program)
+            .args(["record", "--instance", instance, "--ready"])
+            .arg("--mcap")
+            .arg(mcap)
+            // Stopped by SIGTERM after the run, never for being idle.
+            .args(["--idle-timeout", "1e9"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| format!("cannot start the recorder {}: {e}", program.display()))?;
+        let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout is piped"));
+        let mut line = String::new();
+        let _ = out.read_line(&mut line);
+        if line.trim() != "ready" {
+            let status = child.wait().map_err(|e| e.to_string())?;
+            return Err(format!(
+                "the recorder did not start: it {}",
+                describe(status)
+            ));
+        }
+        let rest = std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = out.read_to_string(&mut text);
+            text
+        });
+        Ok(Self { child, rest })
+    }
+
+    /// Stops it (it drains once more and closes the file); its JSON line.
+    fn stop(mut self) -> Result<Value, String> {
+        // SAFETY: kill(2) on our own child, not yet reaped.
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+        let status = self.child.wait().map_err(|e| e.to_string())?;
+        let text = self.rest.join().unwrap_or_default();
+        if !status.success() {
+            return Err(format!("the recorder {}", describe(status)));
+        }
+        Ok(text
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok())
+            .unwrap_or(Value::Null))
+    }
+}
+
+/// Runs plant and controller to the end of the configured duration, with
+/// a recorder beside them when `req.mcap` is set. `stop` (set by
+/// SIGINT/SIGTERM) is forwarded: the daemons get SIGTERM and stop cleanly.
 pub fn run(req: &RunRequest, stop: &std::sync::atomic::AtomicBool) -> Result<RunOutcome, String> {
+    let instance = req.instance.clone().unwrap_or_else(fresh_instance);
+    let Some(mcap) = &req.mcap else {
+        return run_daemons(req, &instance, stop);
+    };
+    let recorder = Recorder::start(&instance, mcap)?;
+    let outcome = run_daemons(req, &instance, stop);
+    let recording = recorder.stop();
+    let mut outcome = outcome?;
+    match recording {
+        Ok(counts) => {
+            if let Value::Object(map) = &mut outcome.summary {
+                map.insert("recording".into(), counts);
+            }
+        }
+        Err(e) => outcome.failures.push(e),
+    }
+    Ok(outcome)
+}
+
+fn run_daemons(
+    req: &RunRequest,
+    instance: &str,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<RunOutcome, String> {
     let plant_bin = daemon_path("nncomp-plant")?;
     let controller_bin = daemon_path("nncomp-controller")?;
-    let instance = req.instance.clone().unwrap_or_else(fresh_instance);
+    let instance = instance.to_owned();
     let mut common = vec![
         "--instance".to_owned(),
         instance.clone(),

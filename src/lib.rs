@@ -25,9 +25,11 @@ pub mod conform;
 pub mod experiment;
 pub mod launcher;
 pub mod list;
+pub mod recording;
 pub mod report;
 pub mod sim;
 pub mod sweep;
+pub mod watch;
 
 pub use nncomp_controller as controller;
 pub use nncomp_core::{model, rt, settings, task_space, trajectory, transport, wire};

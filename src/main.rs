@@ -9,10 +9,9 @@ use clap::{Args, Parser, Subcommand};
 
 use nncomp::experiment::{Config, PRESETS};
 use nncomp::launcher::{self, RunRequest};
+use nncomp::report;
 use nncomp::rt::signals;
 use nncomp::sim::{self, SimRun};
-use nncomp::transport::MonitorPorts;
-use nncomp::{report, sim::Sample};
 
 #[derive(Parser)]
 #[command(
@@ -31,10 +30,13 @@ enum Command {
     Sim(SimArgs),
     /// Run the experiment as two processes (nncomp-plant, nncomp-controller) over iceoryx2.
     Run(RunArgs),
-    /// Attach to a running instance's telemetry and write it as CSV until stopped.
+    /// Attach to a running instance and write its telemetry as CSV and/or
+    /// all its streams as MCAP, until stopped or idle.
     Record(RecordArgs),
     /// Draw the figures from CSV files written by `sim --csv`, `run --csv` or `record`.
     Plot(PlotArgs),
+    /// A live view of a running instance in the terminal (q to quit).
+    Watch(WatchArgs),
     /// Run a grid of configurations (a sweep file) through the in-process
     /// simulation on all cores, one JSON line per point; resumable, and one
     /// point alone with --index (or SLURM_ARRAY_TASK_ID / JOB_COMPLETION_INDEX).
@@ -132,12 +134,26 @@ struct RecordArgs {
     /// Instance to attach to.
     #[arg(long)]
     instance: String,
-    /// CSV file to write.
+    /// Write the telemetry as CSV (the columns of `sim --csv`).
+    #[arg(long, required_unless_present = "mcap")]
+    csv: Option<PathBuf>,
+    /// Write all four streams (joint states, commands, telemetry, timing)
+    /// as MCAP (docs/MONITORING.md).
     #[arg(long)]
-    csv: PathBuf,
+    mcap: Option<PathBuf>,
+    /// Print `ready` on standard output once subscribed (for launchers).
+    #[arg(long, hide = true)]
+    ready: bool,
     /// Stop after this many seconds without telemetry (once some arrived).
     #[arg(long, default_value_t = 2.0)]
     idle_timeout: f64,
+}
+
+#[derive(Args)]
+struct WatchArgs {
+    /// Instance to watch (see `nncomp list`).
+    #[arg(long)]
+    instance: String,
 }
 
 #[derive(Args)]
@@ -181,6 +197,10 @@ struct ExperimentArgs {
     /// Write the time series to this CSV file.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Write the joint states, commands, telemetry and (`run` only) timing
+    /// events to this MCAP file (docs/MONITORING.md).
+    #[arg(long)]
+    mcap: Option<PathBuf>,
 }
 
 impl ExperimentArgs {
@@ -213,6 +233,9 @@ fn main() -> ExitCode {
         Command::Run(args) => run_two_process(&args),
         Command::Record(args) => record(&args),
         Command::Plot(args) => plot(&args),
+        Command::Watch(args) => {
+            signals::install().and_then(|stop| nncomp::watch::run(&args.instance, &stop))
+        }
         Command::List(args) => list(&args),
         Command::Sweep(args) => sweep(&args),
         Command::Presets => {
@@ -322,8 +345,11 @@ fn run_sim(args: &SimArgs) -> Result<(), String> {
         .require_finite_duration("`nncomp sim`, which has no other end")
         .map_err(|e| e.to_string())?;
     let record = args.exp.csv.is_some() || args.plot.is_some();
-    let run = sim::simulate(&config, &args.exp.preset, args.exp.from, record)
-        .map_err(|e| e.to_string())?;
+    let run = match &args.exp.mcap {
+        None => sim::simulate(&config, &args.exp.preset, args.exp.from, record)
+            .map_err(|e| e.to_string())?,
+        Some(path) => sim_recorded(&config, args, record, path)?,
+    };
     if let Some(path) = &args.exp.csv {
         report::write_csv(path, &run.samples)
             .map_err(|e| format!("writing {}: {e}", path.display()))?;
@@ -340,6 +366,40 @@ fn run_sim(args: &SimArgs) -> Result<(), String> {
         print!("{}", report::summary_table(&run.summary));
     }
     Ok(())
+}
+
+/// `nncomp sim --mcap`: the run, written to the MCAP file as it goes.
+fn sim_recorded(
+    config: &Config,
+    args: &SimArgs,
+    record: bool,
+    path: &std::path::Path,
+) -> Result<SimRun, String> {
+    use nncomp::recording::{self, ClockMap, McapRecording};
+    let source = format!("sim:{}", args.exp.preset);
+    let mut mcap =
+        McapRecording::create(path, &source, ClockMap::starting_at(recording::wall_ns()))
+            .map_err(|e| e.to_string())?;
+    let mut failure = None;
+    let nn = config.controller.nn.enabled;
+    let run = sim::simulate_observed(config, &args.exp.preset, args.exp.from, record, |o| {
+        for sample in recording::sim::streams(o, nn) {
+            if let (Err(e), None) = (mcap.record(&sample), &failure) {
+                failure = Some(e.to_string());
+            }
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let counts = mcap.finish().map_err(|e| e.to_string())?;
+    eprintln!(
+        "wrote {} samples of each stream to {}",
+        counts.telemetry.written,
+        path.display()
+    );
+    Ok(run)
 }
 
 /// The figures compare the loop with and without the NN, so the other run is
@@ -396,6 +456,7 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
             .clone()
             .or_else(|| scratch.as_ref().map(|s| s.0.clone())),
         instance: args.instance.clone(),
+        mcap: args.exp.mcap.clone(),
     };
     if let Some(name) = &request.instance {
         nncomp::wire::service_names(name)?;
@@ -413,6 +474,7 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
         let toggled = RunRequest {
             no_nn: !args.exp.no_nn,
             csv: Some(second.clone()),
+            mcap: None,
             ..request
         };
         let other = launcher::run(&toggled, &stop)?;
@@ -431,55 +493,55 @@ fn run_two_process(args: &RunArgs) -> Result<(), String> {
 }
 
 fn record(args: &RecordArgs) -> Result<(), String> {
-    use std::io::Write;
-    use std::sync::atomic::Ordering;
+    use nncomp::recording::live::{self, LiveRecording};
     let stop = signals::install()?;
-    let monitor = MonitorPorts::open(&args.instance).map_err(|e| e.to_string())?;
-    let file =
-        std::fs::File::create(&args.csv).map_err(|e| format!("{}: {e}", args.csv.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "{}", report::CSV_HEADER).map_err(|e| e.to_string())?;
-    let (mut rows, mut last_seen) = (0u64, std::time::Instant::now());
-    eprintln!(
-        "recording {} into {} (Ctrl-C to stop)",
-        args.instance,
-        args.csv.display()
-    );
-    while !stop.load(Ordering::Relaxed) {
-        let mut got = false;
-        while let Some(t) = monitor.receive().map_err(|e| e.to_string())? {
-            use nncomp::wire::Checked;
-            if t.check().is_err() {
-                continue;
-            }
-            got = true;
-            let s = Sample {
-                t: t.time_s,
-                r_p: t.r_p_m,
-                r_pd: t.r_pd_m,
-                lambda: t.lambda_n,
-                lambda_d: t.lambda_d_n,
-                e_p: t.e_p_m,
-                force_error: t.force_error_n,
-                s: t.s_m_s,
-                v1: t.v_nm[0],
-                v2: t.v_nm[1],
-                u1: t.u_nm[0],
-                u2: t.u_nm[1],
-                phase: t.phase,
-            };
-            report::write_csv_row(&mut w, &s).map_err(|e| e.to_string())?;
-            rows += 1;
+    let what = LiveRecording {
+        instance: args.instance.clone(),
+        csv: args.csv.clone(),
+        mcap: args.mcap.clone(),
+        idle_timeout: std::time::Duration::from_secs_f64(args.idle_timeout.max(0.0)),
+    };
+    let into: Vec<String> = [&args.csv, &args.mcap]
+        .into_iter()
+        .flatten()
+        .map(|p| p.display().to_string())
+        .collect();
+    let outcome = live::record(&what, &stop, || {
+        eprintln!(
+            "recording {} into {} (Ctrl-C to stop)",
+            args.instance,
+            into.join(" and ")
+        );
+        if args.ready {
+            println!("ready");
         }
-        if got {
-            last_seen = std::time::Instant::now();
-        } else if rows > 0 && last_seen.elapsed().as_secs_f64() > args.idle_timeout {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
+    })?;
+    if args.ready {
+        let line = serde_json::json!({
+            "csv_rows": outcome.csv_rows,
+            "refused": outcome.refused,
+            "mcap": outcome.counts,
+        });
+        println!("{line}");
     }
-    w.flush().map_err(|e| e.to_string())?;
-    eprintln!("wrote {rows} rows to {}", args.csv.display());
+    if let Some(path) = &args.csv {
+        eprintln!("wrote {} rows to {}", outcome.csv_rows, path.display());
+    }
+    if let Some(path) = &args.mcap {
+        let c = &outcome.counts;
+        eprintln!(
+            "wrote {} joint states, {} commands, {} telemetry samples, {} timing events to {}; missed {} (joint states {}, commands {}, telemetry {})",
+            c.joint_state.written,
+            c.torque_command.written,
+            c.telemetry.written,
+            c.timing.written,
+            path.display(),
+            c.missed(),
+            c.joint_state.missed,
+            c.torque_command.missed,
+            c.telemetry.missed
+        );
+    }
     Ok(())
 }
 

@@ -38,6 +38,9 @@ pub struct Step {
     pub desired: Desired<1, 1>,
     /// The law's output, eqs. (24)-(28) with the NN of (32), (38)-(41).
     pub out: ControlOutput<2, 1, 1>,
+    /// The torque the plant applied: the law's, or the plant's safe torque
+    /// while released (a disabled command).
+    pub applied_nm: [f64; 2],
 }
 
 /// One sample of the in-process loop (see the module's doc): measures the
@@ -59,15 +62,22 @@ pub fn closed_loop_step(
         lambda: Vector1::new(m.contact_force_n),
     };
     let out = law.update(&meas, &desired)?;
-    if out.phase == Phase::Released {
+    let applied_nm = if out.phase == Phase::Released {
         // A disabled command: the plant's safe torque, as the runtime applies it.
         let p = &config.plant;
         let tau = p.safe_torque.torque(p.safe_damping_nm_s, m.dq_rad_s);
         plant.step(&Vector2::new(tau[0], tau[1]))?;
+        tau
     } else {
         plant.step(&out.u)?;
-    }
-    Ok(Step { meas, desired, out })
+        [out.u[0], out.u[1]]
+    };
+    Ok(Step {
+        meas,
+        desired,
+        out,
+        applied_nm,
+    })
 }
 
 /// Runs `config` in one process for `config.run.duration_s` and summarises
@@ -80,14 +90,45 @@ pub fn simulate(
     window_from_s: f64,
     record: bool,
 ) -> Result<SimRun, SimError> {
+    simulate_observed(config, preset, window_from_s, record, |_| {})
+}
+
+/// What [`simulate_observed`] shows its observer after each sample.
+#[derive(Debug, Clone, Copy)]
+pub struct Observed {
+    /// The sample's number, from 0.
+    pub k: u64,
+    /// What was measured, desired and computed.
+    pub step: Step,
+    /// The tracked errors of the sample (a CSV row).
+    pub sample: Sample,
+    /// The NN's weight norm after the sample's update.
+    pub nn_weight_norm: f64,
+}
+
+/// [`simulate`], calling `observe` after each sample (how `nncomp sim
+/// --mcap` writes its recording as the run goes).
+pub fn simulate_observed(
+    config: &Config,
+    preset: &str,
+    window_from_s: f64,
+    record: bool,
+    mut observe: impl FnMut(&Observed),
+) -> Result<SimRun, SimError> {
     let mut plant = config.sim_plant();
     let mut law = config.control_law();
     let period = config.run.sample_period_s;
     let cycles = config.run.cycle_count();
     let mut tracker = Tracker::new(window_from_s, period, cycles, record);
-    for _ in 0..cycles {
+    for k in 0..cycles {
         let step = closed_loop_step(config, &mut plant, &mut law)?;
-        tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
+        let sample = tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
+        observe(&Observed {
+            k,
+            step,
+            sample,
+            nn_weight_norm: law.nn_weight_norm(),
+        });
     }
     Ok(tracker.finish(preset, &config.run, cycles, &law))
 }

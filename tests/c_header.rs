@@ -163,6 +163,13 @@ fn numbers() -> Vec<(&'static str, u64)> {
         ("NNCOMP_PHASE_RELEASED", wire::phase::RELEASED.into()),
         ("NNCOMP_MAX_INSTANCE_LEN", n(wire::MAX_INSTANCE_LEN)),
         ("NNCOMP_MAX_SEQUENCE_STEP", wire::MAX_SEQUENCE_STEP),
+        ("NNCOMP_MONITOR_BUFFER", n(transport::MONITOR_BUFFER)),
+        ("NNCOMP_TIMING_BUFFER", n(transport::TIMING_BUFFER)),
+        (
+            "NNCOMP_MAX_TIMING_PUBLISHERS",
+            n(transport::MAX_TIMING_PUBLISHERS),
+        ),
+        ("NNCOMP_TIMING_HISTORY", n(transport::TIMING_HISTORY)),
         ("NNCOMP_STATE_BUFFER", n(transport::STATE_BUFFER)),
         ("NNCOMP_COMMAND_BUFFER", n(transport::COMMAND_BUFFER)),
         ("NNCOMP_TELEMETRY_BUFFER", n(transport::TELEMETRY_BUFFER)),

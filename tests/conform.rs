@@ -446,7 +446,7 @@ fn conform_names_the_setting_of_a_service_created_with_the_wrong_settings() {
         .publish_subscribe::<nncomp::wire::JointState>()
         .max_publishers(2)
         .max_subscribers(16)
-        .subscriber_max_buffer_size(4)
+        .subscriber_max_buffer_size(4096)
         .history_size(0)
         .enable_safe_overflow(true)
         .create()

@@ -52,8 +52,8 @@ mod observe {
     /// `src/transport/mod.rs` (iceoryx2 refuses to open a service with
     /// others). iceoryx2 ports are not `Send`, so everything lives on that
     /// thread; it copies every state it receives into a shared list, tagged
-    /// with the phase the test has set. The subscriber's buffer is the
-    /// service's maximum, [`STATE_BUFFER`] (4), with safe overflow: the
+    /// with the phase the test has set. The subscriber asks for the
+    /// controller's buffer, [`STATE_BUFFER`] (4), with safe overflow: the
     /// thread polls every 200 us, and a state it misses under a stall is
     /// simply not in the list. The tests only assert what holds for every
     /// state seen, or counts of states seen that they waited for.

@@ -852,6 +852,10 @@ impl<C: Clock> ControllerLoop<C> {
             states_stale = c.states_stale,
             "controller timing"
         );
+        let timing = timing_window(&t, c, whole_run, self.last_used_time_s.unwrap_or(0.0));
+        if let Err(e) = self.ports.publish_timing(&timing) {
+            tracing::warn!(error = %e, "could not publish the timing statistics");
+        }
         self.window.reset();
     }
 
@@ -893,6 +897,42 @@ impl<C: Clock> ControllerLoop<C> {
 
 /// Says a change of contact phase in the log: a lost contact as a warning,
 /// the rest as information.
+/// The wire form of one `controller timing` event (service `timing`).
+fn timing_window(
+    t: &nncomp_core::rt::stats::CycleTiming,
+    c: &ControllerCounters,
+    whole_run: bool,
+    time_s: f64,
+) -> nncomp_core::wire::TimingWindow {
+    use nncomp_core::wire::{timing_flags, TimingPercentiles, TimingWindow};
+    let p = |q: &nncomp_core::rt::stats::Percentiles| TimingPercentiles {
+        p50_us: q.p50,
+        p99_us: q.p99,
+        p999_us: q.p999,
+        max_us: q.max,
+    };
+    TimingWindow {
+        magic: TimingWindow::MAGIC,
+        layout_version: LAYOUT_VERSION,
+        flags: if whole_run {
+            timing_flags::WHOLE_RUN
+        } else {
+            0
+        },
+        cycles: c.cycles,
+        stamp_ns: monotonic_ns(),
+        time_s,
+        wake_lateness: p(&t.wake_lateness_us),
+        execution: p(&t.execution_us),
+        state_age: p(&t.state_age_us),
+        round_trip: p(&t.round_trip_us),
+        period: p(&t.period_us),
+        deadline_misses: c.deadline_misses,
+        skipped_periods: c.skipped_periods,
+        states_stale: c.states_stale,
+    }
+}
+
 fn log_phase_change(change: &PhaseChange) {
     let (from, to) = (change.from, change.to);
     match (from, to) {

@@ -132,6 +132,13 @@ pub mod telemetry_flags {
     pub const DEADLINE_MISSED: u16 = 1 << 2;
 }
 
+/// Bits of [`TimingWindow::flags`].
+pub mod timing_flags {
+    /// The statistics cover the whole run (the controller's last event),
+    /// not one window.
+    pub const WHOLE_RUN: u16 = 1 << 0;
+}
+
 /// Values of [`Telemetry::phase`]: where the controller is in making and
 /// keeping contact (0 is never sent).
 pub mod phase {
@@ -275,7 +282,70 @@ impl Checked for Telemetry {
     }
 }
 
-/// The three service names of one running instance.
+/// Percentiles of one timing quantity over a window, in us (0 when the
+/// window had no value of it).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("nncomp::TimingPercentiles")]
+pub struct TimingPercentiles {
+    /// Median.
+    pub p50_us: f64,
+    /// 99th percentile.
+    pub p99_us: f64,
+    /// 99.9th percentile.
+    pub p999_us: f64,
+    /// Largest value.
+    pub max_us: f64,
+}
+
+/// The controller's timing statistics, once a second and once at the end of
+/// the run (the same numbers as its `controller timing` log event),
+/// controller to any number of monitors: service `nncomp/<instance>/timing`,
+/// type name `nncomp::TimingWindow`, 216 bytes, alignment 8. Added in layout
+/// version 2 after the others; a bridge never touches it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("nncomp::TimingWindow")]
+pub struct TimingWindow {
+    /// [`TimingWindow::MAGIC`].
+    pub magic: u32,
+    /// [`LAYOUT_VERSION`].
+    pub layout_version: u16,
+    /// [`timing_flags`].
+    pub flags: u16,
+    /// Control cycles since the controller started.
+    pub cycles: u64,
+    /// `CLOCK_MONOTONIC` at publication, in ns.
+    pub stamp_ns: u64,
+    /// Time of the last state used, in s.
+    pub time_s: f64,
+    /// Release time minus deadline (0 in lockstep).
+    pub wake_lateness: TimingPercentiles,
+    /// Release to command published.
+    pub execution: TimingPercentiles,
+    /// Plant's stamp of the state to the controller's read of it.
+    pub state_age: TimingPercentiles,
+    /// Command's stamp to the first state reporting it applied.
+    pub round_trip: TimingPercentiles,
+    /// Release to release (0 in lockstep).
+    pub period: TimingPercentiles,
+    /// Deadlines missed since the start.
+    pub deadline_misses: u64,
+    /// Periods skipped since the start.
+    pub skipped_periods: u64,
+    /// Cycles without a new state since the start.
+    pub states_stale: u64,
+}
+
+impl Checked for TimingWindow {
+    /// ASCII "NNTW" read as a little-endian `u32`.
+    const MAGIC: u32 = u32::from_le_bytes(*b"NNTW");
+    fn preamble(&self) -> (u32, u16) {
+        (self.magic, self.layout_version)
+    }
+}
+
+/// The service names of one running instance.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
     /// `nncomp/<instance>/joint_state`.
@@ -284,6 +354,8 @@ pub struct ServiceNames {
     pub torque_command: String,
     /// `nncomp/<instance>/telemetry`.
     pub telemetry: String,
+    /// `nncomp/<instance>/timing`.
+    pub timing: String,
 }
 
 /// An instance name is 1 to [`MAX_INSTANCE_LEN`] characters of
@@ -304,6 +376,7 @@ pub fn service_names(instance: &str) -> Result<ServiceNames, String> {
         joint_state: name("joint_state"),
         torque_command: name("torque_command"),
         telemetry: name("telemetry"),
+        timing: name("timing"),
     })
 }
 
@@ -361,6 +434,25 @@ mod tests {
         assert_eq!(offset_of!(Telemetry, phase), 144);
         assert_eq!(offset_of!(Telemetry, contacts_lost), 148);
         assert_eq!(offset_of!(Telemetry, execution_ns), 140);
+    }
+
+    #[test]
+    fn timing_window_layout_is_the_documented_one() {
+        assert_eq!(size_of::<TimingPercentiles>(), 32);
+        assert_eq!(size_of::<TimingWindow>(), 216);
+        assert_eq!(align_of::<TimingWindow>(), 8);
+        assert_eq!(offset_of!(TimingWindow, cycles), 8);
+        assert_eq!(offset_of!(TimingWindow, stamp_ns), 16);
+        assert_eq!(offset_of!(TimingWindow, time_s), 24);
+        assert_eq!(offset_of!(TimingWindow, wake_lateness), 32);
+        assert_eq!(offset_of!(TimingWindow, execution), 64);
+        assert_eq!(offset_of!(TimingWindow, state_age), 96);
+        assert_eq!(offset_of!(TimingWindow, round_trip), 128);
+        assert_eq!(offset_of!(TimingWindow, period), 160);
+        assert_eq!(offset_of!(TimingWindow, deadline_misses), 192);
+        assert_eq!(offset_of!(TimingWindow, skipped_periods), 200);
+        assert_eq!(offset_of!(TimingWindow, states_stale), 208);
+        assert_eq!(TimingWindow::MAGIC, 0x5754_4E4E);
     }
 
     #[test]

@@ -20,9 +20,8 @@ use iceoryx2::service::static_config::publish_subscribe::StaticConfig;
 
 use super::{CheckResult, Options, PLANT_NODE, SERVICES};
 use crate::transport::{
-    Svc, COMMAND_BUFFER, COMMAND_HISTORY, MAX_COMMAND_PUBLISHERS, MAX_STATE_PUBLISHERS,
-    MAX_SUBSCRIBERS, MAX_TELEMETRY_PUBLISHERS, SAFE_OVERFLOW, STATE_BUFFER, STATE_HISTORY,
-    TELEMETRY_BUFFER, TELEMETRY_HISTORY,
+    Svc, COMMAND_HISTORY, MAX_COMMAND_PUBLISHERS, MAX_STATE_PUBLISHERS, MAX_SUBSCRIBERS,
+    MAX_TELEMETRY_PUBLISHERS, MONITOR_BUFFER, SAFE_OVERFLOW, STATE_HISTORY, TELEMETRY_HISTORY,
 };
 use crate::wire::{self, JointState, Telemetry, TorqueCommand};
 
@@ -50,7 +49,7 @@ pub(crate) struct Qos {
 pub(crate) const STATE_QOS: Qos = Qos {
     max_publishers: MAX_STATE_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
-    subscriber_max_buffer_size: STATE_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: STATE_HISTORY,
     safe_overflow: SAFE_OVERFLOW,
 };
@@ -59,7 +58,7 @@ pub(crate) const STATE_QOS: Qos = Qos {
 pub(crate) const COMMAND_QOS: Qos = Qos {
     max_publishers: MAX_COMMAND_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
-    subscriber_max_buffer_size: COMMAND_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: COMMAND_HISTORY,
     safe_overflow: SAFE_OVERFLOW,
 };
@@ -68,7 +67,7 @@ pub(crate) const COMMAND_QOS: Qos = Qos {
 pub(crate) const TELEMETRY_QOS: Qos = Qos {
     max_publishers: MAX_TELEMETRY_PUBLISHERS,
     max_subscribers: MAX_SUBSCRIBERS,
-    subscriber_max_buffer_size: TELEMETRY_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: TELEMETRY_HISTORY,
     safe_overflow: SAFE_OVERFLOW,
 };
@@ -397,7 +396,7 @@ mod tests {
         assert_eq!(
             d,
             [
-                "subscriber_max_buffer_size 32 (contract: 16)",
+                "subscriber_max_buffer_size 32 (contract: 4096)",
                 "enable_safe_overflow false (contract: true)"
             ]
         );

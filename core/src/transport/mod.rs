@@ -29,7 +29,7 @@ use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::header::payload_header::PayloadHeader;
 
-use crate::wire::{self, JointState, ServiceNames, Telemetry, TorqueCommand};
+use crate::wire::{self, JointState, ServiceNames, Telemetry, TimingWindow, TorqueCommand};
 
 pub mod rt_service;
 
@@ -37,16 +37,31 @@ pub mod rt_service;
 /// with pooled sample state, so that publishing allocates nothing.
 pub type Svc = rt_service::RtIpc;
 
-/// Buffer of the joint-state subscriber: a controller that fell behind reads
-/// the newest of at most this many states (older ones are overwritten).
+/// Buffer of the controller's joint-state subscriber: a controller that fell
+/// behind reads the newest of at most this many states (older ones are
+/// overwritten).
 pub const STATE_BUFFER: usize = 4;
-/// Buffer of the command subscriber. It holds every command of a burst so
-/// that the plant can validate and count each one.
+/// Buffer of the plant's command subscriber. It holds every command of a
+/// burst so that the plant can validate and count each one.
 pub const COMMAND_BUFFER: usize = 16;
-/// Buffer of a telemetry subscriber: about 1 s at 1 kHz, a little more
-/// than [`TELEMETRY_HISTORY`], so that the sample that delivers a late
-/// subscriber's history does not overwrite its oldest entry.
+/// Buffer of a telemetry subscriber such as `nncomp watch`: about 1 s at
+/// 1 kHz, a little more than [`TELEMETRY_HISTORY`], so that the sample that
+/// delivers a late subscriber's history does not overwrite its oldest entry.
 pub const TELEMETRY_BUFFER: usize = 1024;
+/// `subscriber_max_buffer_size` of the joint-state, command and telemetry
+/// services, and the buffer of a recorder's subscribers on them: room for
+/// 4 ms at the 1 MHz-ish rate of a lockstep run, 4 s at 1 kHz, so that a
+/// recorder polling every millisecond keeps every sample. The loop's own
+/// subscribers ask for their smaller buffers above.
+pub const MONITOR_BUFFER: usize = 4096;
+/// `subscriber_max_buffer_size` of the timing service (one event a second).
+pub const TIMING_BUFFER: usize = 16;
+/// Publishers allowed on the timing service: the controller and a
+/// restarted one.
+pub const MAX_TIMING_PUBLISHERS: usize = 2;
+/// History of the timing service: a monitor that subscribes late gets the
+/// last window at once with the next one.
+pub const TIMING_HISTORY: usize = 1;
 /// Publishers allowed on the command service: the controller, a restarted
 /// controller whose predecessor is not yet cleaned up, and tools.
 pub const MAX_COMMAND_PUBLISHERS: usize = 4;
@@ -133,20 +148,26 @@ struct Qos {
 
 const STATE_QOS: Qos = Qos {
     max_publishers: MAX_STATE_PUBLISHERS,
-    subscriber_max_buffer_size: STATE_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: STATE_HISTORY,
 };
 
 const COMMAND_QOS: Qos = Qos {
     max_publishers: MAX_COMMAND_PUBLISHERS,
-    subscriber_max_buffer_size: COMMAND_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: COMMAND_HISTORY,
 };
 
 const TELEMETRY_QOS: Qos = Qos {
     max_publishers: MAX_TELEMETRY_PUBLISHERS,
-    subscriber_max_buffer_size: TELEMETRY_BUFFER,
+    subscriber_max_buffer_size: MONITOR_BUFFER,
     history_size: TELEMETRY_HISTORY,
+};
+
+const TIMING_QOS: Qos = Qos {
+    max_publishers: MAX_TIMING_PUBLISHERS,
+    subscriber_max_buffer_size: TIMING_BUFFER,
+    history_size: TIMING_HISTORY,
 };
 
 /// Opens (or creates) the publish-subscribe service `name` of payload `T`.
@@ -188,6 +209,13 @@ fn telemetry_service(
     names: &ServiceNames,
 ) -> Result<PubSubService<Telemetry>, TransportError> {
     pubsub_service(node, &names.telemetry, &TELEMETRY_QOS)
+}
+
+fn timing_service(
+    node: &Node<Svc>,
+    names: &ServiceNames,
+) -> Result<PubSubService<TimingWindow>, TransportError> {
+    pubsub_service(node, &names.timing, &TIMING_QOS)
 }
 
 type EventService = iceoryx2::service::port_factory::event::PortFactory<Svc>;
@@ -315,6 +343,7 @@ impl PlantPorts {
             .map_err(setup(format!("publisher on {}", names.joint_state)))?;
         let commands = command_service(&node, &names)?
             .subscriber_builder()
+            .buffer_size(COMMAND_BUFFER)
             .create()
             .map_err(setup(format!("subscriber on {}", names.torque_command)))?;
         // Telemetry is the controller's; holding the service here makes sure
@@ -387,6 +416,7 @@ pub struct ControllerPorts {
     states: Subscriber<Svc, JointState, ()>,
     command: Publisher<Svc, TorqueCommand, ()>,
     telemetry: Publisher<Svc, Telemetry, ()>,
+    timing: Publisher<Svc, TimingWindow, ()>,
     command_ready: Notifier<Svc>,
     state_ready: Listener<Svc>,
     instance: String,
@@ -403,6 +433,7 @@ impl ControllerPorts {
         let node = node("controller", instance)?;
         let states = state_service(&node, &names)?
             .subscriber_builder()
+            .buffer_size(STATE_BUFFER)
             .create()
             .map_err(setup(format!("subscriber on {}", names.joint_state)))?;
         let command = command_service(&node, &names)?
@@ -413,12 +444,17 @@ impl ControllerPorts {
             .publisher_builder()
             .create()
             .map_err(setup(format!("publisher on {}", names.telemetry)))?;
+        let timing = timing_service(&node, &names)?
+            .publisher_builder()
+            .create()
+            .map_err(setup(format!("publisher on {}", names.timing)))?;
         let state_ready = listener(&node, &state_ready_name(instance))?;
         let command_ready = notifier(&node, &command_ready_name(instance))?;
         Ok(Self {
             states,
             command,
             telemetry,
+            timing,
             command_ready,
             state_ready,
             instance: instance.to_owned(),
@@ -475,6 +511,15 @@ impl ControllerPorts {
             .map_err(TransportError::Send)
     }
 
+    /// Publishes the timing statistics of a window (once a second), with
+    /// safe overflow like the telemetry.
+    pub fn publish_timing(&self, timing: &TimingWindow) -> Result<(), TransportError> {
+        self.timing
+            .send_copy(*timing)
+            .map(|_| ())
+            .map_err(TransportError::Send)
+    }
+
     /// Waits up to `timeout` for a plant's wake-up (zero: only drains).
     pub fn wait_for_state(&self, timeout: Duration) -> Result<bool, TransportError> {
         wait_event(&self.state_ready, timeout)
@@ -509,6 +554,7 @@ impl MonitorPorts {
         let node = node("monitor", instance)?;
         let telemetry = telemetry_service(&node, &names)?
             .subscriber_builder()
+            .buffer_size(TELEMETRY_BUFFER)
             .create()
             .map_err(setup(format!("subscriber on {}", names.telemetry)))?;
         Ok(Self {
@@ -545,6 +591,7 @@ impl StateMonitorPorts {
         let node = node("state-monitor", instance)?;
         let states = state_service(&node, &names)?
             .subscriber_builder()
+            .buffer_size(STATE_BUFFER)
             .create()
             .map_err(setup(format!("subscriber on {}", names.joint_state)))?;
         Ok(Self {
@@ -560,6 +607,100 @@ impl StateMonitorPorts {
             .receive()
             .map_err(TransportError::Receive)?
             .map(|sample| *sample))
+    }
+}
+
+/// One sample a recorder took off a service.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Recorded {
+    /// From `joint_state`.
+    State(JointState),
+    /// From `torque_command`.
+    Command(TorqueCommand),
+    /// From `telemetry`.
+    Telemetry(Telemetry),
+    /// From `timing`.
+    Timing(TimingWindow),
+}
+
+/// A recorder (`nncomp record`): subscribes to all four publish-subscribe
+/// services of an instance with the largest buffers they allow, and never
+/// publishes. Safe overflow means a slow recorder loses its oldest samples
+/// and never slows a publisher; the recorder counts the gaps itself from
+/// the sequence numbers.
+pub struct RecorderPorts {
+    states: Subscriber<Svc, JointState, ()>,
+    commands: Subscriber<Svc, TorqueCommand, ()>,
+    telemetry: Subscriber<Svc, Telemetry, ()>,
+    timing: Subscriber<Svc, TimingWindow, ()>,
+    _node: Node<Svc>,
+}
+
+impl RecorderPorts {
+    /// Attaches to the services of `instance` (creating them with the
+    /// contract's settings if the run has not started yet), as a node of
+    /// role `recorder`.
+    pub fn open(instance: &str) -> Result<Self, TransportError> {
+        Self::open_as(instance, "recorder")
+    }
+
+    /// [`Self::open`] with another role in the node's name (`watch`).
+    pub fn open_as(instance: &str, role: &str) -> Result<Self, TransportError> {
+        let names = wire::service_names(instance).map_err(|detail| TransportError::Setup {
+            what: "instance name".into(),
+            detail,
+        })?;
+        let node = node(role, instance)?;
+        let states = state_service(&node, &names)?
+            .subscriber_builder()
+            .buffer_size(MONITOR_BUFFER)
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.joint_state)))?;
+        let commands = command_service(&node, &names)?
+            .subscriber_builder()
+            .buffer_size(MONITOR_BUFFER)
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.torque_command)))?;
+        let telemetry = telemetry_service(&node, &names)?
+            .subscriber_builder()
+            .buffer_size(MONITOR_BUFFER)
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.telemetry)))?;
+        let timing = timing_service(&node, &names)?
+            .subscriber_builder()
+            .buffer_size(TIMING_BUFFER)
+            .create()
+            .map_err(setup(format!("subscriber on {}", names.timing)))?;
+        Ok(Self {
+            states,
+            commands,
+            telemetry,
+            timing,
+            _node: node,
+        })
+    }
+
+    /// Drains every subscriber, oldest first within each service, into
+    /// `sink`; returns how many samples it took.
+    pub fn drain(&self, mut sink: impl FnMut(Recorded)) -> Result<usize, TransportError> {
+        let mut n = 0;
+        while let Some(s) = self.states.receive().map_err(TransportError::Receive)? {
+            sink(Recorded::State(*s));
+            n += 1;
+        }
+        while let Some(s) = self.commands.receive().map_err(TransportError::Receive)? {
+            sink(Recorded::Command(*s));
+            n += 1;
+        }
+        while let Some(s) = self.telemetry.receive().map_err(TransportError::Receive)? {
+            sink(Recorded::Telemetry(*s));
+            n += 1;
+        }
+        while let Some(s) = self.timing.receive().map_err(TransportError::Receive)? {
+            sink(Recorded::Timing(*s));
+            n += 1;
+        }
+        Ok(n)
     }
 }
 

@@ -1,0 +1,171 @@
+//! `nncomp record`: attaches to a live instance as a separate process and
+//! writes what it sees to CSV (the telemetry, as `sim --csv` writes it)
+//! and/or MCAP (all four streams). It polls every millisecond with buffers
+//! of `MONITOR_BUFFER` samples, and it can never slow the loop: the
+//! services overwrite a full buffer's oldest sample (safe overflow), and
+//! the recorder counts what it lost from the sequence numbers.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use super::{ClockMap, Counts, McapRecording};
+use crate::report;
+use crate::sim::Sample;
+use crate::transport::{Recorded, RecorderPorts};
+use crate::wire::{Checked, Telemetry};
+
+/// How often the recorder drains its subscribers.
+pub const POLL: Duration = Duration::from_millis(1);
+
+/// What to record, and when to stop.
+#[derive(Debug, Clone)]
+pub struct LiveRecording {
+    /// The instance to attach to.
+    pub instance: String,
+    /// Telemetry as CSV.
+    pub csv: Option<PathBuf>,
+    /// All four streams as MCAP.
+    pub mcap: Option<PathBuf>,
+    /// Stop after this long without any sample, once some arrived.
+    pub idle_timeout: Duration,
+}
+
+/// What a recording took.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LiveOutcome {
+    /// CSV rows written (one per telemetry sample).
+    pub csv_rows: u64,
+    /// The MCAP file's counts (all zero without one).
+    pub counts: Counts,
+    /// Samples refused for their magic or layout version.
+    pub refused: u64,
+}
+
+/// The CSV row of one telemetry sample (the columns of `report::CSV_HEADER`).
+pub fn telemetry_sample(t: &Telemetry) -> Sample {
+    Sample {
+        t: t.time_s,
+        r_p: t.r_p_m,
+        r_pd: t.r_pd_m,
+        lambda: t.lambda_n,
+        lambda_d: t.lambda_d_n,
+        e_p: t.e_p_m,
+        force_error: t.force_error_n,
+        s: t.s_m_s,
+        v1: t.v_nm[0],
+        v2: t.v_nm[1],
+        u1: t.u_nm[0],
+        u2: t.u_nm[1],
+        phase: t.phase,
+    }
+}
+
+fn checked(sample: &Recorded) -> bool {
+    match sample {
+        Recorded::State(s) => s.check().is_ok(),
+        Recorded::Command(c) => c.check().is_ok(),
+        Recorded::Telemetry(t) => t.check().is_ok(),
+        Recorded::Timing(w) => w.check().is_ok(),
+    }
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> String + '_ {
+    move |e| format!("{}: {e}", path.display())
+}
+
+/// Records `what` until `stop` is set or the instance has been silent for
+/// the idle timeout (a republished joint state is not a sign of life). `ready` is called once the subscriptions exist (a
+/// sample published after it is recorded).
+pub fn record(
+    what: &LiveRecording,
+    stop: &AtomicBool,
+    ready: impl FnOnce(),
+) -> Result<LiveOutcome, String> {
+    if what.csv.is_none() && what.mcap.is_none() {
+        return Err("nothing to record into: give --csv FILE, --mcap FILE or both".into());
+    }
+    let ports = RecorderPorts::open(&what.instance).map_err(|e| e.to_string())?;
+    let mut csv = match &what.csv {
+        Some(path) => {
+            let file = std::fs::File::create(path).map_err(io(path))?;
+            let mut w = std::io::BufWriter::new(file);
+            writeln!(w, "{}", report::CSV_HEADER).map_err(io(path))?;
+            Some((w, path))
+        }
+        None => None,
+    };
+    let mut mcap = match &what.mcap {
+        Some(path) => {
+            let mut m = McapRecording::create(path, &what.instance, ClockMap::now())
+                .map_err(|e| e.to_string())?;
+            m.note("instance", &what.instance);
+            Some(m)
+        }
+        None => None,
+    };
+    ready();
+    let mut outcome = LiveOutcome::default();
+    let mut last_seen: Option<Instant> = None;
+    let mut failure: Option<String> = None;
+    // A plant whose controller has gone republishes its last state: that
+    // is not activity, or the recorder would never be idle.
+    let mut last_state: Option<u64> = None;
+    loop {
+        let stopping = stop.load(Ordering::Relaxed);
+        let mut fresh = 0usize;
+        ports
+            .drain(|sample| {
+                if failure.is_some() {
+                    return;
+                }
+                if !checked(&sample) {
+                    outcome.refused += 1;
+                    return;
+                }
+                match &sample {
+                    Recorded::State(s) if last_state == Some(s.sequence) => {}
+                    Recorded::State(s) => {
+                        last_state = Some(s.sequence);
+                        fresh += 1;
+                    }
+                    _ => fresh += 1,
+                }
+                if let (Recorded::Telemetry(t), Some((w, path))) = (&sample, csv.as_mut()) {
+                    if let Err(e) = report::write_csv_row(w, &telemetry_sample(t)) {
+                        failure = Some(io(path)(e));
+                        return;
+                    }
+                    outcome.csv_rows += 1;
+                }
+                if let Some(m) = mcap.as_mut() {
+                    if let Err(e) = m.record(&sample) {
+                        failure = Some(e.to_string());
+                    }
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        if fresh > 0 {
+            last_seen = Some(Instant::now());
+        } else if last_seen.is_some_and(|t| t.elapsed() > what.idle_timeout) {
+            break;
+        }
+        if stopping {
+            // One last drain happened above, after the stop was seen.
+            break;
+        }
+        std::thread::sleep(POLL);
+    }
+    if let Some((mut w, path)) = csv {
+        w.flush().map_err(io(path))?;
+    }
+    if let Some(mut m) = mcap {
+        m.note("refused", outcome.refused);
+        outcome.counts = m.finish().map_err(|e| e.to_string())?;
+    }
+    Ok(outcome)
+}

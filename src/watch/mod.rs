@@ -1,0 +1,211 @@
+//! `nncomp watch --instance NAME`: a live terminal view of a running
+//! instance, redrawn a few times a second. It subscribes like a recorder
+//! (never publishes, safe overflow: it cannot slow the loop) and exits on
+//! `q`, Esc, Ctrl-C or SIGTERM, restoring the terminal. It draws with
+//! ratatui on crossterm, so it works in any terminal, over SSH too.
+
+pub mod model;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Style, Stylize};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Paragraph, Row, Sparkline, Table};
+use ratatui::Frame;
+
+use crate::transport::RecorderPorts;
+use crate::wire::{phase, telemetry_flags, TimingPercentiles};
+use model::Dashboard;
+
+/// How often the view redraws.
+pub const REDRAW: Duration = Duration::from_millis(250);
+/// How often it drains its subscribers between redraws.
+const POLL: Duration = Duration::from_millis(5);
+
+fn phase_name(code: u32) -> &'static str {
+    match code {
+        phase::APPROACH => "APPROACH",
+        phase::TRANSFER => "TRANSFER",
+        phase::CONTACT => "CONTACT",
+        phase::RELEASED => "RELEASED",
+        _ => "unknown",
+    }
+}
+
+/// Runs the view until the user quits or `stop` is set.
+pub fn run(instance: &str, stop: &AtomicBool) -> Result<(), String> {
+    let ports = RecorderPorts::open_as(instance, "watch").map_err(|e| e.to_string())?;
+    let mut terminal = ratatui::try_init().map_err(|e| format!("cannot open the terminal: {e}"))?;
+    let result = (|| -> Result<(), String> {
+        let mut dash = Dashboard::default();
+        let started = Instant::now();
+        let mut last_sample: Option<Instant> = None;
+        let mut next_draw = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            let n = ports.drain(|s| dash.add(&s)).map_err(|e| e.to_string())?;
+            if n > 0 {
+                last_sample = Some(Instant::now());
+            }
+            if Instant::now() >= next_draw {
+                let silent = last_sample.map_or(started.elapsed(), |t| t.elapsed());
+                terminal
+                    .draw(|f| draw(f, instance, &dash, silent))
+                    .map_err(|e| e.to_string())?;
+                next_draw = Instant::now() + REDRAW;
+            }
+            if event::poll(POLL).map_err(|e| e.to_string())? {
+                if let Event::Key(k) = event::read().map_err(|e| e.to_string())? {
+                    let ctrl_c =
+                        k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
+                    let quit = matches!(k.code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c;
+                    if k.kind == KeyEventKind::Press && quit {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(())
+    })();
+    ratatui::restore();
+    result
+}
+
+fn percentile_row<'a>(name: &'a str, p: Option<&TimingPercentiles>) -> Row<'a> {
+    let cell = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.2}"));
+    Row::new(vec![
+        name.to_owned(),
+        cell(p.map(|p| p.p50_us)),
+        cell(p.map(|p| p.p99_us)),
+        cell(p.map(|p| p.p999_us)),
+        cell(p.map(|p| p.max_us)),
+    ])
+}
+
+fn error_panel(f: &mut Frame, area: Rect, title: &str, now: String, rms: String, bars: &[u64]) {
+    let block = Block::bordered().title(title.to_owned());
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    let [text, spark] = Layout::vertical([Constraint::Length(1), Constraint::Min(1)]).areas(inner);
+    f.render_widget(
+        Paragraph::new(format!("now {now}   rms (last 1 s) {rms}")),
+        text,
+    );
+    f.render_widget(
+        Sparkline::default()
+            .data(bars)
+            .style(Style::default().fg(Color::Cyan)),
+        spark,
+    );
+}
+
+/// One frame of the view.
+fn draw(f: &mut Frame, instance: &str, d: &Dashboard, silent: Duration) {
+    let [head, errors, timing, bottom, help] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Length(6),
+        Constraint::Length(9),
+        Constraint::Length(4),
+        Constraint::Length(1),
+    ])
+    .areas(f.area());
+
+    let t = d.telemetry.as_ref();
+    let status = if t.is_none() {
+        "waiting for telemetry".to_owned()
+    } else if silent > Duration::from_secs(1) {
+        format!("no new samples for {:.0} s", silent.as_secs_f64())
+    } else {
+        "live".to_owned()
+    };
+    let title = format!(
+        "nncomp watch  {instance}  phase {}  t {:.3} s  cycles {}  [{status}]",
+        t.map_or("-", |t| phase_name(t.phase)),
+        t.map_or(0.0, |t| t.time_s),
+        d.timing.map_or(d.samples, |w| w.cycles.max(d.samples)),
+    );
+    f.render_widget(Line::from(title).bold(), head);
+
+    let [left, right] =
+        Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(errors);
+    error_panel(
+        f,
+        left,
+        " position error e_p ",
+        t.map_or("-".into(), |t| format!("{:+.3} mm", t.e_p_m * 1e3)),
+        format!("{:.3} mm", d.position_rms() * 1e3),
+        &d.position_spark(),
+    );
+    error_panel(
+        f,
+        right,
+        " force error ",
+        t.map_or("-".into(), |t| format!("{:+.3} N", t.force_error_n)),
+        format!("{:.3} N", d.force_rms()),
+        &d.force_spark(),
+    );
+
+    let w = d.timing.as_ref();
+    let widths = [
+        Constraint::Length(14),
+        Constraint::Length(10),
+        Constraint::Length(10),
+        Constraint::Length(10),
+        Constraint::Length(10),
+    ];
+    let table = Table::new(
+        vec![
+            percentile_row("execution", w.map(|w| &w.execution)),
+            percentile_row("wake lateness", w.map(|w| &w.wake_lateness)),
+            percentile_row("round trip", w.map(|w| &w.round_trip)),
+            percentile_row("state age", w.map(|w| &w.state_age)),
+            percentile_row("period", w.map(|w| &w.period)),
+        ],
+        widths,
+    )
+    .header(Row::new(vec!["us", "p50", "p99", "p99.9", "max"]).bold())
+    .block(Block::bordered().title(format!(
+        " timing, last window: deadline misses {}  skipped periods {}  stale states {} ",
+        w.map_or(0, |w| w.deadline_misses),
+        w.map_or(0, |w| w.skipped_periods),
+        w.map_or(0, |w| w.states_stale),
+    )));
+    f.render_widget(table, timing);
+
+    let nn = t.map_or("-".to_owned(), |t| {
+        let state = if t.flags & telemetry_flags::NN_FROZEN != 0 {
+            "frozen"
+        } else if t.flags & telemetry_flags::NN_ACTIVE != 0 {
+            "active"
+        } else {
+            "off"
+        };
+        format!("{:.4} ({state})", t.nn_weight_norm)
+    });
+    let p = &d.plant;
+    let lines = vec![
+        Line::from(format!(
+            "NN weight norm {nn}   contacts lost {}   deadline-missed cycles seen {}",
+            t.map_or(0, |t| t.contacts_lost),
+            d.deadline_missed
+        )),
+        Line::from(format!(
+            "plant: {} states  in contact {}  watchdog trips {}  rejected {}  saturated {}  held {}  bridge errors {}{}",
+            p.states,
+            if p.in_contact { "yes" } else { "no" },
+            p.watchdog_trips,
+            p.commands_rejected,
+            p.torque_saturated,
+            p.torque_held,
+            p.bridge_errors,
+            if p.fault { "  FAULT" } else { "" }
+        )),
+    ];
+    f.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(" NN and plant ")),
+        bottom,
+    );
+    f.render_widget(Line::from("q, Esc or Ctrl-C: quit").dim(), help);
+}

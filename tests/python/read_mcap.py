@@ -1,0 +1,47 @@
+"""Reads an nncomp MCAP recording with the `mcap` and `mcap-ros2-support`
+packages from PyPI (a reader that shares no code with nncomp) and prints
+one JSON object: per topic the message count, whether the log times
+increase, and a few decoded fields; plus the recording's metadata.
+
+    python3 tests/python/read_mcap.py FILE
+"""
+
+import json
+import sys
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+
+def main(path):
+    topics = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            t = topics.setdefault(
+                channel.topic,
+                {"schema": schema.name, "count": 0, "increasing": True, "last": None, "fields": {}},
+            )
+            if t["last"] is not None and message.log_time <= t["last"]:
+                t["increasing"] = False
+            t["last"] = message.log_time
+            t["count"] += 1
+            if channel.topic == "/telemetry":
+                t["fields"].setdefault("time_s", []).append(decoded.time_s)
+                t["fields"].setdefault("u_nm", []).append(list(decoded.u_nm))
+                t["fields"].setdefault("lambda_n", []).append(decoded.lambda_n)
+            elif channel.topic == "/joint_state":
+                t["fields"].setdefault("sequence", []).append(decoded.sequence)
+                t["fields"].setdefault("q_rad", []).append(list(decoded.q_rad))
+            elif channel.topic == "/torque_command":
+                t["fields"].setdefault("torque_nm", []).append(list(decoded.torque_nm))
+            elif channel.topic == "/timing":
+                t["fields"].setdefault("cycles", []).append(decoded.cycles)
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    for t in topics.values():
+        del t["last"]
+    print(json.dumps({"topics": topics, "metadata": metadata}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

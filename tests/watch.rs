@@ -1,0 +1,126 @@
+//! `nncomp watch` in a real terminal: tmux runs it beside a real-time run,
+//! the test reads the screen with `capture-pane`, presses `q`, and checks
+//! that the view exited with status 0. Needs tmux (README's test command
+//! assumes it; `.ci/run` installs it).
+
+mod support;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use support::{instance, Proc, Scratch, HANG, NNCOMP};
+
+/// `tmux -L SOCKET args...`, its standard output.
+fn tmux(socket: &str, args: &[&str]) -> (bool, String) {
+    let out = Command::new("tmux")
+        .arg("-L")
+        .arg(socket)
+        .args(args)
+        .output()
+        .expect("tmux runs (install it: apt-get install tmux)");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+    )
+}
+
+/// Polls the pane until `found` holds for its text; the last screen.
+fn screen_until(socket: &str, found: impl Fn(&str) -> bool) -> String {
+    let until = Instant::now() + HANG;
+    loop {
+        let (_, text) = tmux(socket, &["capture-pane", "-p", "-t", "watch"]);
+        if found(&text) {
+            return text;
+        }
+        assert!(
+            Instant::now() < until,
+            "the screen never showed it:\n{text}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn watch_shows_a_live_run_in_a_terminal_and_quits_on_q() {
+    let _guard = support::shared();
+    let name = instance("watch");
+    let scratch = Scratch::new(&name);
+    let socket = format!("nncomp-{name}");
+    let status = scratch.path("status");
+    // A real-time run long enough to be watched (stopped below).
+    let mut run = Proc::spawn(
+        &scratch,
+        "run",
+        NNCOMP,
+        &["run", "--instance", &name, "--duration", "60", "--json"],
+    );
+    let command = format!(
+        "{NNCOMP} watch --instance {name}; echo $? > {}",
+        status.display()
+    );
+    let (ok, _) = tmux(
+        &socket,
+        &[
+            "new-session",
+            "-d",
+            "-s",
+            "watch",
+            "-x",
+            "120",
+            "-y",
+            "30",
+            "sh",
+            "-c",
+            &command,
+        ],
+    );
+    assert!(ok, "tmux started a session");
+
+    // Live data: the contact phase, a timing window (once a second), and
+    // the plant's states counted.
+    let screen = screen_until(&socket, |s| {
+        s.contains("[live]") && s.contains("phase CONTACT") && !s.contains("execution      -")
+    });
+    assert!(
+        screen.contains(&format!("nncomp watch  {name}")),
+        "{screen}"
+    );
+    for label in [
+        "position error",
+        "force error",
+        "rms (last 1 s)",
+        "execution",
+        "round trip",
+        "NN weight norm",
+        "(active)",
+        "watchdog trips 0",
+        "in contact yes",
+    ] {
+        assert!(screen.contains(label), "`{label}` missing:\n{screen}");
+    }
+    // The time shown advances between two screens.
+    let time_of = |s: &str| -> f64 {
+        let after = s.split(" t ").nth(1).expect("a time");
+        after.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let first = time_of(&screen);
+    let later = screen_until(&socket, |s| s.contains(" t ") && time_of(s) > first + 0.5);
+    assert!(later.contains("phase CONTACT"));
+
+    tmux(&socket, &["send-keys", "-t", "watch", "q"]);
+    let until = Instant::now() + HANG;
+    while !status.exists() {
+        assert!(Instant::now() < until, "the view did not quit on q");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let code = std::fs::read_to_string(&status).unwrap();
+    assert_eq!(code.trim(), "0", "the view's exit status");
+    tmux(&socket, &["kill-server"]);
+
+    // The run was not disturbed by the view: stop it and read its summary.
+    run.signal(libc::SIGTERM);
+    run.wait();
+    let summary = run.json();
+    assert_eq!(summary["plant"]["watchdog_trips"], 0, "{summary}");
+}
