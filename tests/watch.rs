@@ -24,6 +24,16 @@ fn tmux(socket: &str, args: &[&str]) -> (bool, String) {
     )
 }
 
+/// Kills the tmux server of `socket` when dropped, so that a failed test
+/// leaves no view running.
+struct Server<'a>(&'a str);
+
+impl Drop for Server<'_> {
+    fn drop(&mut self) {
+        let _ = tmux(self.0, &["kill-server"]);
+    }
+}
+
 /// Polls the pane until `found` holds for its text; the last screen.
 fn screen_until(socket: &str, found: impl Fn(&str) -> bool) -> String {
     let until = Instant::now() + HANG;
@@ -75,6 +85,7 @@ fn watch_shows_a_live_run_in_a_terminal_and_quits_on_q() {
         ],
     );
     assert!(ok, "tmux started a session");
+    let _server = Server(&socket);
 
     // Live data: the contact phase, a timing window (once a second), and
     // the plant's states counted.
@@ -123,4 +134,62 @@ fn watch_shows_a_live_run_in_a_terminal_and_quits_on_q() {
     run.wait();
     let summary = run.json();
     assert_eq!(summary["plant"]["watchdog_trips"], 0, "{summary}");
+}
+
+/// A closed terminal (an SSH session or a tmux pane that goes away) ends
+/// the view; before this was handled it spun on its terminal's end of file
+/// at full CPU, beside the loop it was watching.
+#[test]
+fn watch_exits_when_its_terminal_goes_away() {
+    let _guard = support::shared();
+    let name = instance("watch-hup");
+    let scratch = Scratch::new(&name);
+    let socket = format!("nncomp-{name}");
+    let pid_file = scratch.path("pid");
+    let command = format!(
+        "echo $$ > {}; exec {NNCOMP} watch --instance {name}",
+        pid_file.display()
+    );
+    let (ok, _) = tmux(
+        &socket,
+        &[
+            "new-session",
+            "-d",
+            "-s",
+            "watch",
+            "-x",
+            "100",
+            "-y",
+            "30",
+            "sh",
+            "-c",
+            &command,
+        ],
+    );
+    assert!(ok, "tmux started a session");
+    let _server = Server(&socket);
+    screen_until(&socket, |s| s.contains("[waiting for"));
+    let pid: u32 = std::fs::read_to_string(&pid_file)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    let (killed, _) = tmux(&socket, &["kill-server"]);
+    assert!(killed, "tmux kill-server");
+    let until = Instant::now() + HANG;
+    // Gone, or a zombie (its parent, the tmux server, is gone too, and
+    // whoever inherits it may not reap it at once).
+    let running = || {
+        std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .ok()
+            .and_then(|s| s.rsplit(") ").next().map(|r| !r.starts_with('Z')))
+            .unwrap_or(false)
+    };
+    while running() {
+        assert!(
+            Instant::now() < until,
+            "the view (pid {pid}) still runs after its terminal closed"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }

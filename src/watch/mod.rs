@@ -56,13 +56,18 @@ pub fn run(instance: &str, stop: &AtomicBool) -> Result<(), String> {
                     .map_err(|e| e.to_string())?;
                 next_draw = Instant::now() + REDRAW;
             }
-            if event::poll(POLL).map_err(|e| e.to_string())? {
-                if let Event::Key(k) = event::read().map_err(|e| e.to_string())? {
-                    let ctrl_c =
-                        k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
-                    let quit = matches!(k.code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c;
-                    if k.kind == KeyEventKind::Press && quit {
-                        break;
+            match terminal_input(POLL) {
+                // The terminal is gone (an SSH session or a tmux pane closed):
+                // stop, rather than spin on its end of file.
+                Input::HungUp => break,
+                Input::Nothing => {}
+                Input::Ready => {
+                    while event::poll(Duration::ZERO).map_err(|e| e.to_string())? {
+                        if let Event::Key(k) = event::read().map_err(|e| e.to_string())? {
+                            if k.kind == KeyEventKind::Press && is_quit(k.code, k.modifiers) {
+                                return Ok(());
+                            }
+                        }
                     }
                 }
             }
@@ -71,6 +76,41 @@ pub fn run(instance: &str, stop: &AtomicBool) -> Result<(), String> {
     })();
     ratatui::restore();
     result
+}
+
+fn is_quit(code: KeyCode, modifiers: KeyModifiers) -> bool {
+    let ctrl_c = code == KeyCode::Char('c') && modifiers.contains(KeyModifiers::CONTROL);
+    matches!(code, KeyCode::Char('q') | KeyCode::Esc) || ctrl_c
+}
+
+/// What the terminal has for the view.
+enum Input {
+    Nothing,
+    Ready,
+    HungUp,
+}
+
+/// Waits up to `timeout` for input on standard input (the terminal
+/// crossterm reads), and tells a hung-up terminal from a quiet one.
+fn terminal_input(timeout: Duration) -> Input {
+    let mut fd = libc::pollfd {
+        fd: libc::STDIN_FILENO,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one valid pollfd, for the duration of the call.
+    let n = unsafe { libc::poll(&mut fd, 1, timeout.as_millis() as libc::c_int) };
+    if n < 0 {
+        // EINTR (a signal): the caller looks at its stop flag.
+        return Input::Nothing;
+    }
+    if fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 {
+        Input::HungUp
+    } else if fd.revents & libc::POLLIN != 0 {
+        Input::Ready
+    } else {
+        Input::Nothing
+    }
 }
 
 fn percentile_row<'a>(name: &'a str, p: Option<&TimingPercentiles>) -> Row<'a> {
