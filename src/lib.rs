@@ -26,6 +26,8 @@ pub mod experiment;
 pub mod launcher;
 pub mod list;
 pub mod recording;
+#[cfg(feature = "zenoh")]
+pub mod relay;
 pub mod report;
 pub mod sim;
 pub mod sweep;

@@ -10,10 +10,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use super::source::Source;
 use super::{ClockMap, Counts, McapRecording};
 use crate::report;
 use crate::sim::Sample;
-use crate::transport::{Recorded, RecorderPorts};
+use crate::transport::Recorded;
 use crate::wire::{Checked, Telemetry};
 
 /// How often the recorder drains its subscribers.
@@ -30,6 +31,8 @@ pub struct LiveRecording {
     pub mcap: Option<PathBuf>,
     /// Stop after this long without any sample, once some arrived.
     pub idle_timeout: Duration,
+    /// Where the samples come from (`iceoryx2`, `zenoh`), for the metadata.
+    pub transport: &'static str,
 }
 
 /// What a recording took.
@@ -75,18 +78,19 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> String + '_ {
     move |e| format!("{}: {e}", path.display())
 }
 
-/// Records `what` until `stop` is set or the instance has been silent for
-/// the idle timeout (a republished joint state is not a sign of life). `ready` is called once the subscriptions exist (a
-/// sample published after it is recorded).
+/// Records `what` from `source` until `stop` is set or the instance has
+/// been silent for the idle timeout (a republished joint state is not a
+/// sign of life). `ready` is called once the files are open (the source
+/// subscribed before: a sample published after it is recorded).
 pub fn record(
     what: &LiveRecording,
+    source: &mut dyn Source,
     stop: &AtomicBool,
     ready: impl FnOnce(),
 ) -> Result<LiveOutcome, String> {
     if what.csv.is_none() && what.mcap.is_none() {
         return Err("nothing to record into: give --csv FILE, --mcap FILE or both".into());
     }
-    let ports = RecorderPorts::open(&what.instance).map_err(|e| e.to_string())?;
     let mut csv = match &what.csv {
         Some(path) => {
             let file = std::fs::File::create(path).map_err(io(path))?;
@@ -101,6 +105,7 @@ pub fn record(
             let mut m = McapRecording::create(path, &what.instance, ClockMap::now())
                 .map_err(|e| e.to_string())?;
             m.note("instance", &what.instance);
+            m.note("transport", what.transport);
             Some(m)
         }
         None => None,
@@ -115,37 +120,35 @@ pub fn record(
     loop {
         let stopping = stop.load(Ordering::Relaxed);
         let mut fresh = 0usize;
-        ports
-            .drain(|sample| {
-                if failure.is_some() {
+        source.drain(&mut |sample| {
+            if failure.is_some() {
+                return;
+            }
+            if !checked(&sample) {
+                outcome.refused += 1;
+                return;
+            }
+            match &sample {
+                Recorded::State(s) if last_state == Some(s.sequence) => {}
+                Recorded::State(s) => {
+                    last_state = Some(s.sequence);
+                    fresh += 1;
+                }
+                _ => fresh += 1,
+            }
+            if let (Recorded::Telemetry(t), Some((w, path))) = (&sample, csv.as_mut()) {
+                if let Err(e) = report::write_csv_row(w, &telemetry_sample(t)) {
+                    failure = Some(io(path)(e));
                     return;
                 }
-                if !checked(&sample) {
-                    outcome.refused += 1;
-                    return;
+                outcome.csv_rows += 1;
+            }
+            if let Some(m) = mcap.as_mut() {
+                if let Err(e) = m.record(&sample) {
+                    failure = Some(e.to_string());
                 }
-                match &sample {
-                    Recorded::State(s) if last_state == Some(s.sequence) => {}
-                    Recorded::State(s) => {
-                        last_state = Some(s.sequence);
-                        fresh += 1;
-                    }
-                    _ => fresh += 1,
-                }
-                if let (Recorded::Telemetry(t), Some((w, path))) = (&sample, csv.as_mut()) {
-                    if let Err(e) = report::write_csv_row(w, &telemetry_sample(t)) {
-                        failure = Some(io(path)(e));
-                        return;
-                    }
-                    outcome.csv_rows += 1;
-                }
-                if let Some(m) = mcap.as_mut() {
-                    if let Err(e) = m.record(&sample) {
-                        failure = Some(e.to_string());
-                    }
-                }
-            })
-            .map_err(|e| e.to_string())?;
+            }
+        })?;
         if let Some(e) = failure {
             return Err(e);
         }

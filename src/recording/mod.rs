@@ -8,6 +8,7 @@
 pub mod cdr;
 pub mod live;
 pub mod sim;
+pub mod source;
 
 use std::collections::BTreeMap;
 use std::fs::File;

@@ -1,6 +1,7 @@
 //! `nncomp watch --instance NAME`: a live terminal view of a running
 //! instance, redrawn a few times a second. It subscribes like a recorder
-//! (never publishes, safe overflow: it cannot slow the loop) and exits on
+//! (never publishes, safe overflow: it cannot slow the loop), locally or
+//! with `--zenoh` through a relay, and exits on
 //! `q`, Esc, Ctrl-C or SIGTERM, restoring the terminal. It draws with
 //! ratatui on crossterm, so it works in any terminal, over SSH too.
 
@@ -16,7 +17,7 @@ use ratatui::text::Line;
 use ratatui::widgets::{Block, Paragraph, Row, Sparkline, Table};
 use ratatui::Frame;
 
-use crate::transport::RecorderPorts;
+use crate::recording::source::Source;
 use crate::wire::{phase, telemetry_flags, TimingPercentiles};
 use model::Dashboard;
 
@@ -35,9 +36,9 @@ fn phase_name(code: u32) -> &'static str {
     }
 }
 
-/// Runs the view until the user quits or `stop` is set.
-pub fn run(instance: &str, stop: &AtomicBool) -> Result<(), String> {
-    let ports = RecorderPorts::open_as(instance, "watch").map_err(|e| e.to_string())?;
+/// Runs the view of `instance`, fed by `source`, until the user quits or
+/// `stop` is set.
+pub fn run(instance: &str, source: &mut dyn Source, stop: &AtomicBool) -> Result<(), String> {
     let mut terminal = ratatui::try_init().map_err(|e| format!("cannot open the terminal: {e}"))?;
     let result = (|| -> Result<(), String> {
         let mut dash = Dashboard::default();
@@ -45,7 +46,7 @@ pub fn run(instance: &str, stop: &AtomicBool) -> Result<(), String> {
         let mut last_sample: Option<Instant> = None;
         let mut next_draw = Instant::now();
         while !stop.load(Ordering::Relaxed) {
-            let n = ports.drain(|s| dash.add(&s)).map_err(|e| e.to_string())?;
+            let n = source.drain(&mut |s| dash.add(&s))?;
             if n > 0 {
                 last_sample = Some(Instant::now());
             }
