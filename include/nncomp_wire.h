@@ -46,10 +46,11 @@
 /* Layout version of every payload below. */
 #define NNCOMP_LAYOUT_VERSION 2u
 
-/* ASCII "NNJS", "NNTC", "NNTM" read as little-endian uint32_t. */
+/* ASCII "NNJS", "NNTC", "NNTM", "NNTW" read as little-endian uint32_t. */
 #define NNCOMP_JOINT_STATE_MAGIC 0x534A4E4Eu
 #define NNCOMP_TORQUE_COMMAND_MAGIC 0x43544E4Eu
 #define NNCOMP_TELEMETRY_MAGIC 0x4D544E4Eu
+#define NNCOMP_TIMING_WINDOW_MAGIC 0x57544E4Eu
 
 /* ---- Flag bits (receivers ignore bits not listed) --------------------- */
 
@@ -71,6 +72,9 @@
 #define NNCOMP_TELEMETRY_NN_FROZEN 0x0002u       /* NN froze, outputs 0 */
 #define NNCOMP_TELEMETRY_DEADLINE_MISSED 0x0004u /* this cycle missed its deadline */
 
+/* nncomp_timing_window.flags */
+#define NNCOMP_TIMING_WHOLE_RUN 0x0001u /* the whole run's statistics, not one window */
+
 /* nncomp_telemetry.phase (0 is never sent) */
 #define NNCOMP_PHASE_APPROACH 1u /* moving to (or holding off) the wall, position control */
 #define NNCOMP_PHASE_TRANSFER 2u /* the law, bumpless-transfer offset still decaying */
@@ -83,6 +87,7 @@
 #define NNCOMP_JOINT_STATE_TYPE_NAME "nncomp::JointState"
 #define NNCOMP_TORQUE_COMMAND_TYPE_NAME "nncomp::TorqueCommand"
 #define NNCOMP_TELEMETRY_TYPE_NAME "nncomp::Telemetry"
+#define NNCOMP_TIMING_WINDOW_TYPE_NAME "nncomp::TimingWindow"
 
 /* Service name = NNCOMP_SERVICE_PREFIX "/" <instance> "/" <suffix>. */
 #define NNCOMP_SERVICE_PREFIX "nncomp"
@@ -90,6 +95,7 @@
 #define NNCOMP_SERVICE_JOINT_STATE "joint_state"       /* plant -> controller */
 #define NNCOMP_SERVICE_TORQUE_COMMAND "torque_command" /* controller -> plant */
 #define NNCOMP_SERVICE_TELEMETRY "telemetry"           /* controller -> monitors */
+#define NNCOMP_SERVICE_TIMING "timing"                 /* controller -> monitors, 1/s */
 /* Event services (optional for a bridge; open with iceoryx2 defaults). */
 #define NNCOMP_SERVICE_COMMAND_READY "command_ready" /* controller notifies */
 #define NNCOMP_SERVICE_STATE_READY "state_ready"     /* plant notifies */
@@ -180,9 +186,38 @@ struct nncomp_telemetry {
     uint32_t contacts_lost;    /* count: contacts lost since the controller started */
 };
 
+/* Percentiles of one timing quantity over a window, in us (0: no value). */
+struct nncomp_timing_percentiles {
+    double p50_us;  /* us, median */
+    double p99_us;  /* us, 99th percentile */
+    double p999_us; /* us, 99.9th percentile */
+    double max_us;  /* us, largest */
+};
+
+/* Timing statistics, controller to monitors: service .../timing, 216 bytes,
+ * once a second and at the end of the run (a plant never opens it). */
+struct nncomp_timing_window {
+    uint32_t magic;                                 /* NNCOMP_TIMING_WINDOW_MAGIC */
+    uint16_t layout_version;                        /* NNCOMP_LAYOUT_VERSION */
+    uint16_t flags;                                 /* NNCOMP_TIMING_* bits */
+    uint64_t cycles;                                /* count: control cycles since the start */
+    uint64_t stamp_ns;                              /* ns, CLOCK_MONOTONIC at publication */
+    double time_s;                                  /* s, time_s of the last state used */
+    struct nncomp_timing_percentiles wake_lateness; /* release minus deadline (0 in lockstep) */
+    struct nncomp_timing_percentiles execution;     /* release to command published */
+    struct nncomp_timing_percentiles state_age;     /* state's stamp to its read */
+    struct nncomp_timing_percentiles round_trip;    /* command's stamp to the state applying it */
+    struct nncomp_timing_percentiles period;        /* release to release (0 in lockstep) */
+    uint64_t deadline_misses;                       /* count, since the start */
+    uint64_t skipped_periods;                       /* count, since the start */
+    uint64_t states_stale;                          /* count, since the start */
+};
+
 typedef struct nncomp_joint_state nncomp_joint_state;
 typedef struct nncomp_torque_command nncomp_torque_command;
 typedef struct nncomp_telemetry nncomp_telemetry;
+typedef struct nncomp_timing_percentiles nncomp_timing_percentiles;
+typedef struct nncomp_timing_window nncomp_timing_window;
 
 /* ---- Layout checks ------------------------------------------------------ */
 
@@ -268,6 +303,35 @@ NNCOMP_WIRE_FIELD_(nncomp_telemetry, wake_lateness_ns, 136, 4);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, execution_ns, 140, 4);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, phase, 144, 4);
 NNCOMP_WIRE_FIELD_(nncomp_telemetry, contacts_lost, 148, 4);
+
+NNCOMP_WIRE_ASSERT_(NNCOMP_TIMING_WINDOW_MAGIC ==
+                        ((uint32_t)'N' | (uint32_t)'N' << 8 | (uint32_t)'T' << 16 |
+                         (uint32_t)'W' << 24),
+                    "nncomp_wire.h: magic of nncomp_timing_window is not \"NNTW\"");
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_timing_percentiles) == 32,
+                    "nncomp_wire.h: size of nncomp_timing_percentiles");
+NNCOMP_WIRE_FIELD_(nncomp_timing_percentiles, p50_us, 0, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_percentiles, p99_us, 8, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_percentiles, p999_us, 16, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_percentiles, max_us, 24, 8);
+NNCOMP_WIRE_ASSERT_(sizeof(struct nncomp_timing_window) == 216,
+                    "nncomp_wire.h: size of nncomp_timing_window");
+NNCOMP_WIRE_ASSERT_(NNCOMP_WIRE_ALIGNOF_(struct nncomp_timing_window) == 8,
+                    "nncomp_wire.h: alignment of nncomp_timing_window");
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, magic, 0, 4);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, layout_version, 4, 2);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, flags, 6, 2);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, cycles, 8, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, stamp_ns, 16, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, time_s, 24, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, wake_lateness, 32, 32);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, execution, 64, 32);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, state_age, 96, 32);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, round_trip, 128, 32);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, period, 160, 32);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, deadline_misses, 192, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, skipped_periods, 200, 8);
+NNCOMP_WIRE_FIELD_(nncomp_timing_window, states_stale, 208, 8);
 
 #undef NNCOMP_WIRE_FIELD_
 #undef NNCOMP_WIRE_ALIGNOF_

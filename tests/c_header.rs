@@ -19,8 +19,8 @@ use std::process::{Command, Output};
 use iceoryx2::prelude::ZeroCopySend;
 use nncomp::transport;
 use nncomp::wire::{
-    self, command_flags, state_flags, telemetry_flags, Checked, JointState, Telemetry,
-    TorqueCommand,
+    self, command_flags, state_flags, telemetry_flags, timing_flags, Checked, JointState,
+    Telemetry, TimingPercentiles, TimingWindow, TorqueCommand,
 };
 
 /// One field of a payload, as Rust lays it out.
@@ -114,6 +114,28 @@ fn layouts() -> Vec<Layout> {
             phase,
             contacts_lost,
         }),
+        layout!(TimingPercentiles as "nncomp_timing_percentiles" {
+            p50_us,
+            p99_us,
+            p999_us,
+            max_us,
+        }),
+        layout!(TimingWindow as "nncomp_timing_window" {
+            magic,
+            layout_version,
+            flags,
+            cycles,
+            stamp_ns,
+            time_s,
+            wake_lateness,
+            execution,
+            state_age,
+            round_trip,
+            period,
+            deadline_misses,
+            skipped_periods,
+            states_stale,
+        }),
     ]
 }
 
@@ -125,6 +147,8 @@ fn numbers() -> Vec<(&'static str, u64)> {
         ("NNCOMP_JOINT_STATE_MAGIC", JointState::MAGIC.into()),
         ("NNCOMP_TORQUE_COMMAND_MAGIC", TorqueCommand::MAGIC.into()),
         ("NNCOMP_TELEMETRY_MAGIC", Telemetry::MAGIC.into()),
+        ("NNCOMP_TIMING_WINDOW_MAGIC", TimingWindow::MAGIC.into()),
+        ("NNCOMP_TIMING_WHOLE_RUN", timing_flags::WHOLE_RUN.into()),
         ("NNCOMP_STATE_IN_CONTACT", state_flags::IN_CONTACT.into()),
         (
             "NNCOMP_STATE_WATCHDOG_TRIPPED",
@@ -202,6 +226,7 @@ fn strings() -> Vec<(&'static str, String)> {
             <JointState as ZeroCopySend>::type_name(),
             <TorqueCommand as ZeroCopySend>::type_name(),
             <Telemetry as ZeroCopySend>::type_name(),
+            <TimingWindow as ZeroCopySend>::type_name(),
         ]
     };
     // The service suffixes as `wire::service_names` builds them.
@@ -217,6 +242,7 @@ fn strings() -> Vec<(&'static str, String)> {
         ("NNCOMP_JOINT_STATE_TYPE_NAME", type_names[0].to_owned()),
         ("NNCOMP_TORQUE_COMMAND_TYPE_NAME", type_names[1].to_owned()),
         ("NNCOMP_TELEMETRY_TYPE_NAME", type_names[2].to_owned()),
+        ("NNCOMP_TIMING_WINDOW_TYPE_NAME", type_names[3].to_owned()),
         ("NNCOMP_SERVICE_PREFIX", wire::SERVICE_PREFIX.to_owned()),
         ("NNCOMP_SERVICE_JOINT_STATE", suffix(&names.joint_state)),
         (
@@ -224,6 +250,7 @@ fn strings() -> Vec<(&'static str, String)> {
             suffix(&names.torque_command),
         ),
         ("NNCOMP_SERVICE_TELEMETRY", suffix(&names.telemetry)),
+        ("NNCOMP_SERVICE_TIMING", suffix(&names.timing)),
         (
             "NNCOMP_SERVICE_COMMAND_READY",
             wire::COMMAND_READY_EVENT.to_owned(),
@@ -235,8 +262,12 @@ fn strings() -> Vec<(&'static str, String)> {
     ]
 }
 
-/// `u32` -> `u32`, `[f64; 2]` -> `f64[2]`: how the C program prints a type.
+/// `u32` -> `u32`, `[f64; 2]` -> `f64[2]`, a nested payload struct ->
+/// `struct`: how the C program prints a type.
 fn c_style_type(rust: &str) -> String {
+    if rust.ends_with("::TimingPercentiles") {
+        return "struct".to_owned();
+    }
     match rust
         .strip_prefix('[')
         .and_then(|r| r.strip_suffix(']'))
@@ -256,7 +287,7 @@ fn c_program(layouts: &[Layout]) -> String {
 #define WIRE_TYPE(x) _Generic((x), \
     uint16_t: "u16", uint32_t: "u32", uint64_t: "u64", double: "f64", \
     int16_t: "i16", int32_t: "i32", int64_t: "i64", float: "f32", \
-    default: "other")
+    struct nncomp_timing_percentiles: "struct", default: "other")
 #define NUM(m) printf("%s %llu\n", #m, (unsigned long long)(m))
 #define STR(m) printf("%s %s\n", #m, m)
 
