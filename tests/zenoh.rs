@@ -95,30 +95,38 @@ fn a_remote_recorder_gets_the_decimated_stream_with_the_runs_values() {
     let full = nncomp::report::read_csv(&run_csv).expect("the run's CSV");
     let got = nncomp::report::read_csv(&remote_csv).expect("the remote CSV");
     assert_eq!(full.len(), 3000);
-    // 100 Hz of run time: one sample per 10 ms, at most 301 in 3 s (a real-
-    // time run's states need not start at t = 0); all of them unless the
-    // connection came late.
-    assert!(
-        (250..=301).contains(&got.len()),
-        "{} samples at 100 Hz over 3 s",
-        got.len()
-    );
-    for w in got.windows(2) {
-        let dt = w[1].t - w[0].t;
-        assert!(
-            (dt - 0.010).abs() < 1e-9,
-            "samples {} and {} s apart",
-            w[0].t,
-            w[1].t
-        );
+    // 100 Hz of run time: of the run's samples, the first at or after each
+    // multiple of 10 ms (a real-time run can skip a period, so the kept ones
+    // are not always exactly 10 ms apart). Computed here from the run's
+    // own CSV by that rule.
+    let mut expected = Vec::new();
+    let mut next = f64::NEG_INFINITY;
+    for row in &full {
+        if row.t + 1e-9 >= next {
+            expected.push(row);
+            next = ((row.t + 1e-9) / 0.010).floor() * 0.010 + 0.010;
+        }
     }
-    // Each is the run's own sample of that time, bit for bit.
-    let by_time: std::collections::HashMap<u64, &nncomp::sim::Sample> =
-        full.iter().map(|r| (r.t.to_bits(), r)).collect();
-    for row in &got {
-        let orig = by_time
-            .get(&row.t.to_bits())
-            .unwrap_or_else(|| panic!("t = {} is not a sample of the run", row.t));
+    assert!((295..=301).contains(&expected.len()), "{}", expected.len());
+    // What arrived is that sequence, bit for bit, from wherever the
+    // connection came up to the end: nothing lost, reordered or invented.
+    let first = expected
+        .iter()
+        .position(|r| r.t == got[0].t)
+        .unwrap_or_else(|| panic!("t = {} is not a kept sample of the run", got[0].t));
+    assert!(
+        got.len() >= expected.len() * 4 / 5,
+        "{} of {} samples arrived",
+        got.len(),
+        expected.len()
+    );
+    assert_eq!(
+        first + got.len(),
+        expected.len(),
+        "the stream reached the end"
+    );
+    for (row, orig) in got.iter().zip(&expected[first..]) {
+        assert_eq!(orig.t, row.t);
         assert_eq!(
             (orig.e_p, orig.force_error, orig.u1, orig.u2),
             (row.e_p, row.force_error, row.u1, row.u2)
