@@ -107,7 +107,13 @@ fn a_remote_recorder_gets_the_decimated_stream_with_the_runs_values() {
             next = ((row.t + 1e-9) / 0.010).floor() * 0.010 + 0.010;
         }
     }
-    assert!((295..=301).contains(&expected.len()), "{}", expected.len());
+    // About 300: a real-time run's 3000 cycles can span a little more than
+    // 3 s of plant time when periods are skipped.
+    assert!(
+        (295..=330).contains(&expected.len()),
+        "{} kept of the run's samples",
+        expected.len()
+    );
     // What arrived is that sequence, bit for bit, from wherever the
     // connection came up to the end: nothing lost, reordered or invented.
     let first = expected
@@ -144,7 +150,7 @@ fn a_remote_recorder_gets_the_decimated_stream_with_the_runs_values() {
     assert_eq!(md.metadata["transport"], "zenoh");
     assert_eq!(md.metadata["telemetry.written"], got.len().to_string());
     let states: u64 = md.metadata["joint_state.written"].parse().unwrap();
-    assert!((250..=301).contains(&states), "{states} joint states");
+    assert!((250..=330).contains(&states), "{states} joint states");
     assert!(md.metadata["timing.written"].parse::<u64>().unwrap() >= 1);
 }
 
