@@ -179,3 +179,18 @@ fn a_diverging_run_stops_with_a_clear_message() {
         "no summary is printed for a failed run"
     );
 }
+
+#[test]
+fn record_without_an_output_names_both_and_relay_without_zenoh_says_how_to_build() {
+    let out = nncomp(&["record", "--instance", "nothing-here"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--csv") && err.contains("--mcap"), "{err}");
+    // The default build has no Zenoh: the relay says so instead of starting.
+    if !cfg!(feature = "zenoh") {
+        let out = nncomp(&["relay", "--instance", "nothing-here", "--zenoh"]);
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--features zenoh"), "{err}");
+    }
+}

@@ -17,12 +17,13 @@ pub(crate) struct ListArgs {
 }
 
 #[derive(Args)]
+#[command(group(clap::ArgGroup::new("output").required(true).multiple(true).args(["csv", "mcap"])))]
 pub(crate) struct RecordArgs {
     /// Instance to attach to.
     #[arg(long)]
     instance: String,
     /// Write the telemetry as CSV (the columns of `sim --csv`).
-    #[arg(long, required_unless_present = "mcap")]
+    #[arg(long)]
     csv: Option<PathBuf>,
     /// Write all four streams (joint states, commands, telemetry, timing)
     /// as MCAP (docs/MONITORING.md).
