@@ -34,6 +34,30 @@ impl Drop for Server<'_> {
     }
 }
 
+/// A detached tmux session `watch`, `width` x 30, running `sh -c command`;
+/// the guard kills its server.
+fn start_session<'a>(socket: &'a str, width: u16, command: &str) -> Server<'a> {
+    let width = width.to_string();
+    let (ok, _) = tmux(
+        socket,
+        &[
+            "new-session",
+            "-d",
+            "-s",
+            "watch",
+            "-x",
+            &width,
+            "-y",
+            "30",
+            "sh",
+            "-c",
+            command,
+        ],
+    );
+    assert!(ok, "tmux started a session");
+    Server(socket)
+}
+
 /// Polls the pane until `found` holds for its text; the last screen.
 fn screen_until(socket: &str, found: impl Fn(&str) -> bool) -> String {
     let until = Instant::now() + HANG;
@@ -68,24 +92,7 @@ fn watch_shows_a_live_run_in_a_terminal_and_quits_on_q() {
         "{NNCOMP} watch --instance {name}; echo $? > {}",
         status.display()
     );
-    let (ok, _) = tmux(
-        &socket,
-        &[
-            "new-session",
-            "-d",
-            "-s",
-            "watch",
-            "-x",
-            "120",
-            "-y",
-            "30",
-            "sh",
-            "-c",
-            &command,
-        ],
-    );
-    assert!(ok, "tmux started a session");
-    let _server = Server(&socket);
+    let _server = start_session(&socket, 120, &command);
 
     // Live data: the contact phase, a timing window (once a second), and
     // the plant's states counted.
@@ -150,24 +157,7 @@ fn watch_exits_when_its_terminal_goes_away() {
         "echo $$ > {}; exec {NNCOMP} watch --instance {name}",
         pid_file.display()
     );
-    let (ok, _) = tmux(
-        &socket,
-        &[
-            "new-session",
-            "-d",
-            "-s",
-            "watch",
-            "-x",
-            "100",
-            "-y",
-            "30",
-            "sh",
-            "-c",
-            &command,
-        ],
-    );
-    assert!(ok, "tmux started a session");
-    let _server = Server(&socket);
+    let _server = start_session(&socket, 100, &command);
     screen_until(&socket, |s| s.contains("[waiting for"));
     let pid: u32 = std::fs::read_to_string(&pid_file)
         .unwrap()

@@ -30,7 +30,7 @@ use nncomp_core::settings::RunConfig;
 use nncomp_core::trajectory::SineTrajectory;
 use nncomp_core::transport::{ControllerPorts, Origin, TransportError};
 use nncomp_core::wire::{
-    command_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand, LAYOUT_VERSION,
+    command_flags, telemetry_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
 };
 
 use crate::build::FiveBarLaw;
@@ -38,7 +38,7 @@ use crate::control_law::{ControlFault, Measurement};
 use crate::phases::{Phase, PhaseChange};
 use crate::plausibility::{Implausible, Plausibility};
 use crate::settings::{ControllerConfig, Mode, OnPlantLost, OnPlantReturn};
-use crate::tracking::{Run, Tracker};
+use crate::tracking::{Run, TelemetryIds, Tracker};
 
 /// The controller daemon's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -773,29 +773,17 @@ impl<C: Clock> ControllerLoop<C> {
         if missed {
             flags |= telemetry_flags::DEADLINE_MISSED;
         }
-        let telemetry = Telemetry {
-            magic: Telemetry::MAGIC,
-            layout_version: LAYOUT_VERSION,
+        // The sample's time and phase are the state's and the law's.
+        let telemetry = sample.telemetry(&TelemetryIds {
             flags,
             command_sequence: command.sequence,
             state_sequence: state.sequence,
             stamp_ns: monotonic_ns(),
-            time_s: state.time_s,
-            r_p_m: sample.r_p,
-            r_pd_m: sample.r_pd,
-            lambda_n: sample.lambda,
-            lambda_d_n: sample.lambda_d,
-            e_p_m: sample.e_p,
-            force_error_n: sample.force_error,
-            s_m_s: sample.s,
-            v_nm: [sample.v1, sample.v2],
-            u_nm: [sample.u1, sample.u2],
             nn_weight_norm: self.law.nn_weight_norm(),
-            wake_lateness_ns: lateness_ns.min(u64::from(u32::MAX)) as u32,
-            execution_ns: execution.min(u64::from(u32::MAX)) as u32,
-            phase: out.phase.wire(),
+            wake_lateness_ns: lateness_ns,
+            execution_ns: execution,
             contacts_lost: self.law.phases().map_or(0, |p| p.contacts_lost()),
-        };
+        });
         self.ports.publish_telemetry(&telemetry)?;
         self.counters.cycles += 1;
         self.record(|h| {

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use nncomp_core::settings::RunConfig;
 use nncomp_core::trajectory::Desired;
+use nncomp_core::wire::{Checked, Telemetry, LAYOUT_VERSION};
 
 use crate::build::FiveBarLaw;
 use crate::control_law::ControlOutput;
@@ -41,6 +42,77 @@ pub struct Sample {
     pub u2: f64,
     /// Contact phase, the telemetry's code (`nncomp_core::wire::phase`).
     pub phase: u32,
+}
+
+/// What a telemetry sample carries besides its [`Sample`]: who and when.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TelemetryIds {
+    /// `nncomp_core::wire::telemetry_flags`.
+    pub flags: u16,
+    /// The command this cycle published.
+    pub command_sequence: u64,
+    /// The joint state this cycle read.
+    pub state_sequence: u64,
+    /// `CLOCK_MONOTONIC` at publication, ns.
+    pub stamp_ns: u64,
+    /// The NN's weight norm.
+    pub nn_weight_norm: f64,
+    /// Release minus deadline, ns (0 in lockstep).
+    pub wake_lateness_ns: u64,
+    /// Release to the command's publication, ns.
+    pub execution_ns: u64,
+    /// Contacts lost since the start.
+    pub contacts_lost: u32,
+}
+
+impl Sample {
+    /// The telemetry payload of this sample (docs/CONTRACT.md, `Telemetry`);
+    /// the times in ns saturate at `u32::MAX`. Allocation-free.
+    pub fn telemetry(&self, ids: &TelemetryIds) -> Telemetry {
+        let ns = |v: u64| v.min(u64::from(u32::MAX)) as u32;
+        Telemetry {
+            magic: Telemetry::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags: ids.flags,
+            command_sequence: ids.command_sequence,
+            state_sequence: ids.state_sequence,
+            stamp_ns: ids.stamp_ns,
+            time_s: self.t,
+            r_p_m: self.r_p,
+            r_pd_m: self.r_pd,
+            lambda_n: self.lambda,
+            lambda_d_n: self.lambda_d,
+            e_p_m: self.e_p,
+            force_error_n: self.force_error,
+            s_m_s: self.s,
+            v_nm: [self.v1, self.v2],
+            u_nm: [self.u1, self.u2],
+            nn_weight_norm: ids.nn_weight_norm,
+            wake_lateness_ns: ns(ids.wake_lateness_ns),
+            execution_ns: ns(ids.execution_ns),
+            phase: self.phase,
+            contacts_lost: ids.contacts_lost,
+        }
+    }
+
+    /// The CSV row of a telemetry sample: the inverse of [`Self::telemetry`].
+    pub fn from_telemetry(t: &Telemetry) -> Self {
+        Self {
+            t: t.time_s,
+            r_p: t.r_p_m,
+            r_pd: t.r_pd_m,
+            lambda: t.lambda_n,
+            lambda_d: t.lambda_d_n,
+            e_p: t.e_p_m,
+            force_error: t.force_error_n,
+            s: t.s_m_s,
+            v1: t.v_nm[0],
+            v2: t.v_nm[1],
+            u1: t.u_nm[0],
+            u2: t.u_nm[1],
+            phase: t.phase,
+        }
+    }
 }
 
 /// What a run is summarised by (the `--json` object of `nncomp sim`).

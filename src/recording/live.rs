@@ -15,7 +15,7 @@ use super::{ClockMap, Counts, McapRecording};
 use crate::report;
 use crate::sim::Sample;
 use crate::transport::Recorded;
-use crate::wire::{Checked, Telemetry};
+use crate::wire::Checked;
 
 /// How often the recorder drains its subscribers.
 pub const POLL: Duration = Duration::from_millis(1);
@@ -44,25 +44,6 @@ pub struct LiveOutcome {
     pub counts: Counts,
     /// Samples refused for their magic or layout version.
     pub refused: u64,
-}
-
-/// The CSV row of one telemetry sample (the columns of `report::CSV_HEADER`).
-pub fn telemetry_sample(t: &Telemetry) -> Sample {
-    Sample {
-        t: t.time_s,
-        r_p: t.r_p_m,
-        r_pd: t.r_pd_m,
-        lambda: t.lambda_n,
-        lambda_d: t.lambda_d_n,
-        e_p: t.e_p_m,
-        force_error: t.force_error_n,
-        s: t.s_m_s,
-        v1: t.v_nm[0],
-        v2: t.v_nm[1],
-        u1: t.u_nm[0],
-        u2: t.u_nm[1],
-        phase: t.phase,
-    }
 }
 
 fn checked(sample: &Recorded) -> bool {
@@ -137,7 +118,7 @@ pub fn record(
                 _ => fresh += 1,
             }
             if let (Recorded::Telemetry(t), Some((w, path))) = (&sample, csv.as_mut()) {
-                if let Err(e) = report::write_csv_row(w, &telemetry_sample(t)) {
+                if let Err(e) = report::write_csv_row(w, &Sample::from_telemetry(t)) {
                     failure = Some(io(path)(e));
                     return;
                 }

@@ -7,10 +7,10 @@
 use crate::sim::Observed;
 use crate::transport::Recorded;
 use crate::wire::{
-    command_flags, state_flags, telemetry_flags, Checked, JointState, Telemetry, TorqueCommand,
-    LAYOUT_VERSION,
+    command_flags, state_flags, telemetry_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
 };
 use nncomp_controller::phases::Phase;
+use nncomp_controller::tracking::TelemetryIds;
 
 /// The joint state, command and telemetry of one simulated sample, as the
 /// two daemons would have published them.
@@ -46,30 +46,14 @@ pub fn streams(o: &Observed, nn_enabled: bool) -> [Recorded; 3] {
         stamp_ns,
         torque_nm: [out.u[0], out.u[1]],
     };
-    let s = &o.sample;
-    let telemetry = Telemetry {
-        magic: Telemetry::MAGIC,
-        layout_version: LAYOUT_VERSION,
+    let telemetry = o.sample.telemetry(&TelemetryIds {
         flags: if nn { telemetry_flags::NN_ACTIVE } else { 0 },
         command_sequence: o.k + 1,
         state_sequence: o.k,
         stamp_ns,
-        time_s: s.t,
-        r_p_m: s.r_p,
-        r_pd_m: s.r_pd,
-        lambda_n: s.lambda,
-        lambda_d_n: s.lambda_d,
-        e_p_m: s.e_p,
-        force_error_n: s.force_error,
-        s_m_s: s.s,
-        v_nm: [s.v1, s.v2],
-        u_nm: [s.u1, s.u2],
         nn_weight_norm: o.nn_weight_norm,
-        wake_lateness_ns: 0,
-        execution_ns: 0,
-        phase: s.phase,
-        contacts_lost: 0,
-    };
+        ..TelemetryIds::default()
+    });
     [
         Recorded::State(state),
         Recorded::Command(command),
