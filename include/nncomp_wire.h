@@ -66,6 +66,8 @@
 /* nncomp_torque_command.flags */
 #define NNCOMP_COMMAND_ENABLE 0x0001u    /* apply torque_nm; else safe torque */
 #define NNCOMP_COMMAND_NN_ACTIVE 0x0002u /* NN contributed (informative) */
+#define NNCOMP_COMMAND_KEEP_PAIRED 0x0004u /* without ENABLE: safe torque, pairing kept */
+#define NNCOMP_COMMAND_NO_DEADLINE 0x0008u /* lockstep sender: a follow plant arms no watchdog */
 
 /* nncomp_telemetry.flags */
 #define NNCOMP_TELEMETRY_NN_ACTIVE 0x0001u       /* NN in the loop, not frozen */

@@ -30,7 +30,7 @@ use nncomp_core::settings::RunConfig;
 use nncomp_core::trajectory::SineTrajectory;
 use nncomp_core::transport::{ControllerPorts, Origin, TransportError};
 use nncomp_core::wire::{
-    command_flags, telemetry_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
+    command_flags, state_flags, telemetry_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
 };
 
 use crate::build::FiveBarLaw;
@@ -138,6 +138,12 @@ pub struct ControllerCounters {
     /// States used that carried `BRIDGE_ERROR` (a transient fault of the
     /// plant's bridge, answered with a safe-torque sample).
     pub plant_bridge_faults: u64,
+    /// Lockstep: samples the plant ran on its own clock between two cycles
+    /// (its `sequence` jumped, or the state was held or tripped). Not 0
+    /// means the run was not deterministic: the plant ignores
+    /// `NO_DEADLINE` (an older or a free-run plant) and its watchdog took
+    /// the clock.
+    pub plant_own_clock_samples: u64,
 }
 
 /// Why the controller stopped on its own.
@@ -238,6 +244,10 @@ pub struct ControllerLoop<C: Clock = MonotonicClock> {
     /// The NN's freeze has been logged.
     nn_freeze_reported: bool,
     last_miss_warning_ns: Option<u64>,
+    /// `NO_DEADLINE` in lockstep (the plant must not take the clock), 0 in
+    /// real time.
+    deadline_flag: u16,
+    last_own_clock_warning_ns: Option<u64>,
 }
 
 impl ControllerLoop<MonotonicClock> {
@@ -265,6 +275,7 @@ impl<C: Clock> ControllerLoop<C> {
         clock: C,
     ) -> Self {
         let now = clock.now_ns();
+        let settings_mode = settings.mode;
         Self {
             run: run.clone(),
             trajectory,
@@ -302,6 +313,11 @@ impl<C: Clock> ControllerLoop<C> {
             misses_unreported: 0,
             nn_freeze_reported: false,
             last_miss_warning_ns: None,
+            deadline_flag: match settings_mode {
+                Mode::Lockstep => command_flags::NO_DEADLINE,
+                Mode::Realtime => 0,
+            },
+            last_own_clock_warning_ns: None,
         }
     }
 
@@ -358,10 +374,12 @@ impl<C: Clock> ControllerLoop<C> {
 
     fn run_lockstep(&mut self, stop: &AtomicBool, until: u64) -> Result<(), ControllerError> {
         while self.counters.cycles < until && !stop.load(Ordering::Relaxed) {
+            let previous = self.last_state_sequence;
             let Some(state) = self.answer_or_lost(stop)? else {
                 return Ok(());
             };
             let start = self.clock.now_ns();
+            self.note_own_clock(previous, &state, start);
             self.cycle(&state, start, None)?;
         }
         Ok(())
@@ -733,9 +751,9 @@ impl<C: Clock> ControllerLoop<C> {
             log_phase_change(&change);
         }
         // Released (contact lost, `on_loss = "safe"`): a disabled command,
-        // the plant's safe torque.
+        // the plant's safe torque, from a controller still in charge.
         let enable = if out.phase == Phase::Released {
-            0
+            command_flags::KEEP_PAIRED
         } else {
             command_flags::ENABLE
         };
@@ -743,6 +761,7 @@ impl<C: Clock> ControllerLoop<C> {
             magic: TorqueCommand::MAGIC,
             layout_version: LAYOUT_VERSION,
             flags: enable
+                | self.deadline_flag
                 | if nn_active {
                     command_flags::NN_ACTIVE
                 } else {
@@ -847,6 +866,32 @@ impl<C: Clock> ControllerLoop<C> {
         self.window.reset();
     }
 
+    /// Lockstep: counts and reports the samples the plant ran on its own
+    /// between the state used before (`previous`) and `state` (a jump of
+    /// its `sequence`, or a held or tripped state): the plant took the
+    /// clock, so the run is no longer deterministic. Warns at most once a
+    /// second. Allocation-free.
+    fn note_own_clock(&mut self, previous: Option<u64>, state: &JointState, now_ns: u64) {
+        let jumped = previous.map_or(0, |p| state.sequence.saturating_sub(p + 1));
+        let took_clock = state.has(state_flags::TORQUE_HELD | state_flags::WATCHDOG_TRIPPED);
+        if jumped == 0 && !took_clock {
+            return;
+        }
+        self.counters.plant_own_clock_samples += jumped.max(1);
+        let due = self
+            .last_own_clock_warning_ns
+            .is_none_or(|t| now_ns.saturating_sub(t) >= 1_000_000_000);
+        if due {
+            self.last_own_clock_warning_ns = Some(now_ns);
+            tracing::warn!(
+                state_sequence = state.sequence,
+                samples = self.counters.plant_own_clock_samples,
+                "the plant stepped on its own clock between two lockstep cycles: this run is \
+                 not deterministic (a plant that ignores NO_DEADLINE, or a free-run plant)"
+            );
+        }
+    }
+
     /// Publishes one command without ENABLE: the plant applies its safe torque.
     /// A state that is not plausible is not used: the cycle commands the
     /// safe torque instead (a disabled command, which the plant answers so
@@ -861,17 +906,26 @@ impl<C: Clock> ControllerLoop<C> {
                 why,
             });
         }
-        self.command_safe();
+        // The safe torque for this cycle; the controller stays paired.
+        self.publish_disabled(command_flags::KEEP_PAIRED | self.deadline_flag);
         self.counters.cycles += 1;
         Ok(())
     }
 
+    /// The sign-off: a disabled command without `KEEP_PAIRED`, after which
+    /// the plant applies its safe torque and may pair with another
+    /// controller.
     fn command_safe(&mut self) {
+        self.publish_disabled(0);
+    }
+
+    /// Publishes one disabled command with `flags` (no ENABLE).
+    fn publish_disabled(&mut self, flags: u16) {
         self.command_sequence += 1;
         let command = TorqueCommand {
             magic: TorqueCommand::MAGIC,
             layout_version: LAYOUT_VERSION,
-            flags: 0,
+            flags,
             sequence: self.command_sequence,
             state_sequence: self.last_state_sequence.unwrap_or(0),
             stamp_ns: monotonic_ns(),

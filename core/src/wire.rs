@@ -120,6 +120,16 @@ pub mod command_flags {
     pub const ENABLE: u16 = 1 << 0;
     /// The NN compensator contributed to this torque.
     pub const NN_ACTIVE: u16 = 1 << 1;
+    /// Without [`ENABLE`]: the safe torque, but the pairing stays (the
+    /// controller is still in charge, e.g. after an implausible state).
+    /// Without this bit a disabled command is the controller's sign-off and
+    /// unpairs. A plant built before this bit ignores it (and unpairs).
+    pub const KEEP_PAIRED: u16 = 1 << 2;
+    /// The sender is a lockstep controller with no deadline: a follow plant
+    /// does not arm its watchdog for it, so it never takes over the clock
+    /// and a lockstep pair stays deterministic. A free-run plant keeps its
+    /// watchdog and warns. A plant built before this bit ignores it.
+    pub const NO_DEADLINE: u16 = 1 << 3;
 }
 
 /// Bits of [`Telemetry::flags`].
@@ -180,6 +190,13 @@ pub struct JointState {
     pub dq_rad_s: [f64; 2],
     /// Contact force `lambda` as the force sensor reads it, in N.
     pub contact_force_n: f64,
+}
+
+impl JointState {
+    /// Whether any of the bits in `flags` ([`state_flags`]) is set.
+    pub fn has(&self, flags: u16) -> bool {
+        self.flags & flags != 0
+    }
 }
 
 impl Checked for JointState {

@@ -1,0 +1,351 @@
+//! The plant-side runtime: everything that keeps the robot safe, written
+//! once for every [`Bridge`] (docs/CONTRACT.md, "Timing rules"). Each rule
+//! is a module beside its section of the page:
+//!
+//! ```text
+//! pairing     one controller at a time                    "Pairing"
+//! validation  the verdict on one command                  "Command validation"
+//! watchdog    watchdog and hold stage, in wall time       "Watchdog"
+//! clocking    follow and free-run: who owns the clock     "Plant, follow clocking", "Plant, free-run clocking"
+//! bridge_io   write, read, publish; bridge faults         "Bridge faults"
+//! counters    the summary
+//! ```
+//!
+//! Per sample the runtime drains the commands, admits each one (pairing),
+//! judges it ([`validate`]: layout, sequence, enable, finiteness, limit),
+//! counts it, runs the watchdog, chooses the torque (the command's, the
+//! held one or the safe torque), hands it to [`Bridge::write`], takes the
+//! new state from [`Bridge::read`] and publishes it with its flags. Nothing
+//! here knows whether the bridge is a simulation.
+
+mod bridge_io;
+mod clocking;
+mod counters;
+pub mod pairing;
+pub mod validation;
+pub mod watchdog;
+
+use std::sync::atomic::AtomicBool;
+
+use nncomp_core::rt::clock::MonotonicClock;
+use nncomp_core::transport::{Origin, PlantPorts, TransportError};
+use nncomp_core::wire::{command_flags, state_flags, TorqueCommand};
+
+use crate::bridge::{Bridge, BridgeError, Fault, Measured};
+use crate::settings::{Clocking, RuntimeSettings};
+
+pub use clocking::REPUBLISH_INTERVAL_NS;
+pub use counters::PlantCounters;
+pub use pairing::{Admission, Pairing, LIVENESS_CHECK_INTERVAL_NS};
+pub use validation::{validate, SequenceWindow, Torque, Verdict};
+pub use watchdog::{Silence, Watchdog};
+
+/// Warnings about an unusual sender are logged at most this often, ns.
+const WARN_INTERVAL_NS: u64 = 1_000_000_000;
+
+/// Why the plant stopped on its own.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// The transport failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// A lifecycle step of the bridge failed.
+    #[error(transparent)]
+    Lifecycle(#[from] BridgeError),
+    /// The bridge failed for good; the last state was published with FAULT.
+    #[error("{fault} (at t = {time_s} s)")]
+    Bridge {
+        /// What the bridge (or the runtime's check of its reading) said.
+        fault: Fault,
+        /// Time of the last good reading, s.
+        time_s: f64,
+    },
+}
+
+/// The plant-side runtime around bridge `B` (see the module docs).
+pub struct PlantRuntime<B: Bridge> {
+    bridge: B,
+    ports: PlantPorts,
+    settings: RuntimeSettings,
+    counters: PlantCounters,
+    /// The last good reading: what is published.
+    last: Measured,
+    /// Sequence of the last state published.
+    sequence: u64,
+    /// The staleness reference: the sequence of the last command applied
+    /// or disabled in the plant's life, whichever controller sent it, so a
+    /// command once applied is never processed again.
+    reference: u64,
+    /// Highest sequence of a command processed in the plant's life
+    /// (applied, disabled, or refused for its values): the state's
+    /// `last_command_sequence`; it never decreases.
+    last_processed: u64,
+    /// Flags of the last sample (watchdog, rejection, saturation, hold,
+    /// bridge, contact).
+    flags: u16,
+    /// Free-run: the torque of the last verdict, held until the next one.
+    held: Torque,
+    watchdog: Watchdog,
+    pairing: Pairing<Origin>,
+    /// Transient faults in a row.
+    transient_in_row: u32,
+    /// Free-run: the next sample must use the safe torque (a read failed).
+    safe_next: bool,
+    /// Foreign commands not yet reported, and when the last report was.
+    foreign_unreported: u64,
+    last_foreign_report_ns: u64,
+    /// When an unpaired sender's stale command was last warned about.
+    last_stale_warning_ns: Option<u64>,
+}
+
+impl<B: Bridge> PlantRuntime<B> {
+    /// Configures and activates `bridge` and takes its first reading, the
+    /// initial state. Not real-time.
+    pub fn new(
+        mut bridge: B,
+        ports: PlantPorts,
+        settings: RuntimeSettings,
+    ) -> Result<Self, RuntimeError> {
+        bridge.configure()?;
+        bridge.activate()?;
+        let last = match bridge.read() {
+            Ok(m) if m.is_finite() => m,
+            Ok(_) => {
+                return Err(RuntimeError::Bridge {
+                    fault: Fault::Fatal("the first reading is not finite"),
+                    time_s: 0.0,
+                })
+            }
+            Err(fault) => return Err(RuntimeError::Bridge { fault, time_s: 0.0 }),
+        };
+        let silent_ns = u64::from(settings.watchdog_periods.max(3)) * settings.period_ns;
+        Ok(Self {
+            bridge,
+            ports,
+            watchdog: Watchdog::new(&settings),
+            pairing: Pairing::new(silent_ns),
+            settings,
+            counters: PlantCounters::default(),
+            last,
+            sequence: 0,
+            reference: 0,
+            last_processed: 0,
+            flags: if last.in_contact {
+                state_flags::IN_CONTACT
+            } else {
+                0
+            },
+            held: Torque::Safe,
+            transient_in_row: 0,
+            safe_next: false,
+            foreign_unreported: 0,
+            last_foreign_report_ns: 0,
+            last_stale_warning_ns: None,
+        })
+    }
+
+    /// What the plant counted so far.
+    pub fn counters(&self) -> &PlantCounters {
+        &self.counters
+    }
+
+    /// The last good reading (the state published last).
+    pub fn last_reading(&self) -> &Measured {
+        &self.last
+    }
+
+    /// The bridge.
+    pub fn bridge(&self) -> &B {
+        &self.bridge
+    }
+
+    /// Runs until `stop` is set, then writes the safe torque and deactivates
+    /// the bridge. Returns an error after a bridge fault (the fault state has
+    /// been published) or a transport failure.
+    pub fn run(&mut self, stop: &AtomicBool) -> Result<(), RuntimeError> {
+        let result = self.publish().and_then(|()| match self.settings.clocking {
+            Clocking::Follow => self.run_follow(stop),
+            Clocking::FreeRun => self.run_free(stop, &MonotonicClock),
+        });
+        let safe = self.safe_torque();
+        let _ = self.bridge.write(safe);
+        let deactivated = self.bridge.deactivate();
+        result?;
+        deactivated.map_err(RuntimeError::from)
+    }
+
+    /// Pairing, then validation and counting of one command received at
+    /// `now_ns`: the torque to apply, or `None` for a foreign command
+    /// (ignored: not answered, no sample).
+    fn judge(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Option<Torque> {
+        let ports = &self.ports;
+        let counters = &mut self.counters;
+        let admission = self.pairing.admit(
+            origin,
+            now_ns,
+            |paired| ports.origin_alive(paired),
+            || counters.liveness_checks += 1,
+        );
+        match admission {
+            Admission::Foreign => {
+                self.note_foreign(now_ns);
+                None
+            }
+            Admission::JudgeAfterUnpairing => {
+                tracing::warn!(
+                    last_command_sequence = self.last_processed,
+                    "the paired controller's node is gone: unpaired, the next controller may pair"
+                );
+                Some(self.judge_admitted(cmd, origin, now_ns))
+            }
+            Admission::Judge => Some(self.judge_admitted(cmd, origin, now_ns)),
+        }
+    }
+
+    /// Validates and counts a command of the paired controller (or of any
+    /// sender while unpaired); returns the torque of its sample.
+    fn judge_admitted(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Torque {
+        self.counters.commands_received += 1;
+        let paired = self.pairing.paired().is_some();
+        let window = if paired {
+            SequenceWindow::paired(self.reference)
+        } else {
+            SequenceWindow::unpaired(self.reference, now_ns)
+        };
+        let verdict = validate(cmd, window, &self.settings);
+        self.flags &= !(state_flags::COMMAND_REJECTED | state_flags::TORQUE_SATURATED);
+        if verdict.is_processed() {
+            self.last_processed = self.last_processed.max(cmd.sequence);
+        }
+        let c = &mut self.counters;
+        match verdict {
+            Verdict::Apply { torque_nm, clipped } => {
+                if !paired {
+                    self.pair(cmd, origin, now_ns);
+                }
+                let c = &mut self.counters;
+                c.commands_applied += 1;
+                if clipped {
+                    c.commands_clipped += 1;
+                    self.flags |= state_flags::TORQUE_SATURATED;
+                }
+                self.reference = cmd.sequence;
+                let no_deadline = cmd.flags & command_flags::NO_DEADLINE != 0;
+                if self.watchdog.applied(now_ns, torque_nm, no_deadline) {
+                    self.flags &= !state_flags::WATCHDOG_TRIPPED;
+                    tracing::info!(
+                        command_sequence = cmd.sequence,
+                        "commands resumed: watchdog cleared"
+                    );
+                }
+                return Torque::Command(torque_nm);
+            }
+            Verdict::Disabled => {
+                c.commands_disabled += 1;
+                self.reference = cmd.sequence;
+                self.watchdog.disabled();
+                // The controller signs off (the next one may pair), unless
+                // it asks for the safe torque and stays in charge.
+                if paired && cmd.flags & command_flags::KEEP_PAIRED == 0 {
+                    self.pairing.release();
+                }
+                return Torque::Safe;
+            }
+            Verdict::RejectVersion => c.commands_rejected_version += 1,
+            Verdict::RejectStale => {
+                c.commands_rejected_stale += 1;
+                if !paired {
+                    self.warn_unpaired_stale(cmd.sequence, now_ns);
+                }
+            }
+            Verdict::RejectSequence => c.commands_rejected_sequence += 1,
+            Verdict::RejectNonFinite => c.commands_rejected_nonfinite += 1,
+            Verdict::RejectLimit => c.commands_rejected_limit += 1,
+        }
+        self.watchdog.refused();
+        self.flags |= state_flags::COMMAND_REJECTED;
+        Torque::Safe
+    }
+
+    /// Pairs with the sender of `cmd`, whose command was applied, and warns
+    /// about a mismatch of deadlines between the two sides.
+    fn pair(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) {
+        self.pairing.pair(origin, now_ns);
+        self.counters.pairings += 1;
+        tracing::info!(
+            command_sequence = cmd.sequence,
+            "paired with a controller: commands of other publishers are ignored"
+        );
+        let no_deadline = cmd.flags & command_flags::NO_DEADLINE != 0;
+        if no_deadline && self.settings.clocking == Clocking::FreeRun {
+            tracing::warn!(
+                "a lockstep controller (NO_DEADLINE) drives a free-run plant: \
+                 the plant keeps its own clock and watchdog, and the run is not deterministic"
+            );
+        } else if !no_deadline && self.settings.watchdog_periods == 0 {
+            tracing::warn!(
+                "the watchdog is off (plant.watchdog_periods = 0) but the controller has a \
+                 deadline: nothing guards the joints if it stops"
+            );
+        }
+    }
+
+    /// Counts a foreign command; warns at most once a second with the count.
+    fn note_foreign(&mut self, now_ns: u64) {
+        self.counters.commands_foreign += 1;
+        self.foreign_unreported += 1;
+        if now_ns.saturating_sub(self.last_foreign_report_ns) >= WARN_INTERVAL_NS {
+            tracing::warn!(
+                commands = self.foreign_unreported,
+                total = self.counters.commands_foreign,
+                "ignored commands from a publisher other than the paired controller"
+            );
+            self.foreign_unreported = 0;
+            self.last_foreign_report_ns = now_ns;
+        }
+    }
+
+    /// A controller that numbers its commands from a low start after
+    /// another controller ran would be refused silently: say why.
+    fn warn_unpaired_stale(&mut self, sequence: u64, now_ns: u64) {
+        let due = self
+            .last_stale_warning_ns
+            .is_none_or(|t| now_ns.saturating_sub(t) >= WARN_INTERVAL_NS);
+        if due {
+            self.last_stale_warning_ns = Some(now_ns);
+            tracing::warn!(
+                command_sequence = sequence,
+                staleness_reference = self.reference,
+                "refused as stale: a command must be numbered above every command this plant \
+                 has applied (start at CLOCK_MONOTONIC ns, docs/CONTRACT.md \"Sequence numbers\")"
+            );
+        }
+    }
+
+    /// The torque of a sample at `now_ns` after the watchdog time: the
+    /// hold stage's, then (tripping once) the safe torque.
+    fn silence_torque(&mut self, now_ns: u64) -> Torque {
+        match self.watchdog.silence(now_ns) {
+            Silence::Hold(tau) => {
+                self.counters.held_longest = self
+                    .counters
+                    .held_longest
+                    .max(self.watchdog.held_in_stage());
+                Torque::Held(tau)
+            }
+            Silence::Trip => {
+                self.counters.watchdog_trips += 1;
+                self.flags |= state_flags::WATCHDOG_TRIPPED;
+                tracing::warn!(
+                    watchdog_periods = self.settings.watchdog_periods,
+                    hold_last_periods = self.settings.hold_last_periods,
+                    held_samples = self.watchdog.held_in_stage(),
+                    last_command_sequence = self.last_processed,
+                    "no command within the watchdog time and the hold stage: applying the safe torque"
+                );
+                Torque::Safe
+            }
+            Silence::Safe => Torque::Safe,
+        }
+    }
+}
