@@ -169,8 +169,14 @@ fn numbers() -> Vec<(&'static str, u64)> {
         ),
         ("NNCOMP_COMMAND_ENABLE", command_flags::ENABLE.into()),
         ("NNCOMP_COMMAND_NN_ACTIVE", command_flags::NN_ACTIVE.into()),
-        ("NNCOMP_COMMAND_KEEP_PAIRED", command_flags::KEEP_PAIRED.into()),
-        ("NNCOMP_COMMAND_NO_DEADLINE", command_flags::NO_DEADLINE.into()),
+        (
+            "NNCOMP_COMMAND_KEEP_PAIRED",
+            command_flags::KEEP_PAIRED.into(),
+        ),
+        (
+            "NNCOMP_COMMAND_NO_DEADLINE",
+            command_flags::NO_DEADLINE.into(),
+        ),
         (
             "NNCOMP_TELEMETRY_NN_ACTIVE",
             telemetry_flags::NN_ACTIVE.into(),

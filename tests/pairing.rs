@@ -253,3 +253,118 @@ fn a_sequence_of_2_pow_64_minus_1_locks_nobody_out() {
     assert_eq!(u64_of(&p, "commands_applied"), 3 + 500, "{p}");
     assert_eq!(u64_of(&p, "pairings"), 2, "{p}");
 }
+
+/// Issue 19, item 10: after controller A signs off, another controller's
+/// commands are judged (a refused one while unpaired, then an applied one
+/// that pairs, then its sign-off), and A replays its old applied command
+/// after each: it is never applied again nor answered, because the
+/// staleness reference belongs to the plant's life, not to a controller;
+/// and `last_command_sequence` never goes down.
+#[test]
+fn a_signed_off_controllers_command_is_never_applied_again() {
+    let _ipc = shared();
+    let name = instance("replay");
+    let scratch = Scratch::new(&name);
+    let mut plant = plant(&scratch, &name);
+    {
+        let a = ControllerPorts::open(&name).expect("controller A's ports");
+        let mut state = None;
+        wait_for("the initial state", || {
+            while let Some(s) = a.receive().expect("receive") {
+                state = Some(s.sequence);
+            }
+            state.is_some()
+        });
+        let mut state = state.expect("initial");
+        let mut send = |ports: &ControllerPorts, cmd: TorqueCommand| {
+            ports.publish(&cmd).expect("publish");
+            let s = answer(&a, &mut plant, state);
+            state = s.sequence;
+            s
+        };
+        let base_a = monotonic_ns();
+        let applied = command(base_a + 1, command_flags::ENABLE, [0.2, -0.2]);
+        assert_eq!(send(&a, applied).last_command_sequence, base_a + 1);
+        let s = send(&a, command(base_a + 2, 0, [0.0; 2]));
+        assert_eq!(s.last_command_sequence, base_a + 2, "A's sign-off: {s:?}");
+
+        let b = ControllerPorts::open(&name).expect("controller B's ports");
+        let base_b = monotonic_ns();
+        let s = send(
+            &b,
+            command(base_b + 1, command_flags::ENABLE, [f64::NAN, 0.0]),
+        );
+        assert_eq!(s.last_command_sequence, base_b + 1, "B's NaN answered");
+        let s = send(&a, applied);
+        assert_eq!(
+            s.last_command_sequence,
+            base_b + 1,
+            "A's replay after B's refused command was answered: {s:?}"
+        );
+        assert!(s.has(nncomp::wire::state_flags::COMMAND_REJECTED), "{s:?}");
+
+        let s = send(&b, command(base_b + 2, command_flags::ENABLE, [0.1, 0.1]));
+        assert_eq!(s.last_command_sequence, base_b + 2, "B pairs");
+        let s = send(&b, command(base_b + 3, 0, [0.0; 2]));
+        assert_eq!(s.last_command_sequence, base_b + 3, "B's sign-off");
+        let s = send(&a, applied);
+        assert_eq!(
+            s.last_command_sequence,
+            base_b + 3,
+            "A's replay after B signed off was answered: {s:?}"
+        );
+        assert!(s.has(nncomp::wire::state_flags::COMMAND_REJECTED), "{s:?}");
+    }
+    let p = stop(&mut plant);
+    assert_eq!(u64_of(&p, "commands_applied"), 2, "A's first, B's: {p}");
+    assert_eq!(u64_of(&p, "commands_rejected_stale"), 2, "the replays: {p}");
+    assert_eq!(u64_of(&p, "commands_rejected_nonfinite"), 1, "{p}");
+    assert_eq!(u64_of(&p, "pairings"), 2, "{p}");
+}
+
+/// Issue 19, item 11: the controller's own disabled commands for
+/// implausible states keep the pairing (`KEEP_PAIRED`), and only the
+/// sign-off releases it. A command with `KEEP_PAIRED` gets the safe torque
+/// and is answered; another publisher is still foreign after it.
+#[test]
+fn a_disabled_command_with_keep_paired_keeps_the_plant() {
+    let _ipc = shared();
+    let name = instance("keeppaired");
+    let scratch = Scratch::new(&name);
+    let mut plant = plant(&scratch, &name);
+    {
+        let a = ControllerPorts::open(&name).expect("controller A's ports");
+        let b = ControllerPorts::open(&name).expect("an intruder's ports");
+        let mut state = None;
+        wait_for("the initial state", || {
+            while let Some(s) = a.receive().expect("receive") {
+                state = Some(s.sequence);
+            }
+            state.is_some()
+        });
+        let mut state = state.expect("initial");
+        let mut send = |ports: &ControllerPorts, cmd: TorqueCommand| {
+            ports.publish(&cmd).expect("publish");
+            let s = answer(&a, &mut plant, state);
+            state = s.sequence;
+            s
+        };
+        let base = monotonic_ns();
+        send(&a, command(base + 1, command_flags::ENABLE, [0.1, 0.1]));
+        let s = send(&a, command(base + 2, command_flags::KEEP_PAIRED, [0.0; 2]));
+        assert_eq!(s.last_command_sequence, base + 2, "answered: {s:?}");
+        assert!(!s.has(nncomp::wire::state_flags::COMMAND_REJECTED), "{s:?}");
+        // Still paired: the intruder's command is ignored (no sample), and
+        // A's next command is applied and answered.
+        b.publish(&command(base + 3, command_flags::ENABLE, [0.1, 0.1]))
+            .expect("publish");
+        std::thread::sleep(Duration::from_millis(20));
+        let s = send(&a, command(base + 4, command_flags::ENABLE, [0.1, 0.1]));
+        assert_eq!(s.last_command_sequence, base + 4, "{s:?}");
+        send(&a, command(base + 5, 0, [0.0; 2]));
+    }
+    let p = stop(&mut plant);
+    assert_eq!(u64_of(&p, "commands_foreign"), 1, "{p}");
+    assert_eq!(u64_of(&p, "pairings"), 1, "{p}");
+    assert_eq!(u64_of(&p, "commands_disabled"), 2, "{p}");
+}

@@ -323,6 +323,12 @@ fn fresh_pair_equals_sim(scratch: &Scratch, name: &str) {
 
 /// A plant and a long lockstep controller on `name`, already computing.
 fn start_long_pair(scratch: &Scratch, name: &str) -> (Proc, Proc) {
+    start_long_pair_in(scratch, name, "lockstep")
+}
+
+/// [`start_long_pair`] with the controller in `mode` (`lockstep` or
+/// `realtime`).
+fn start_long_pair_in(scratch: &Scratch, name: &str, mode: &str) -> (Proc, Proc) {
     let config = scratch.write("fast-log.toml", FAST_LOG);
     let plant = Proc::spawn(
         scratch,
@@ -334,7 +340,7 @@ fn start_long_pair(scratch: &Scratch, name: &str) -> (Proc, Proc) {
         scratch,
         "controller",
         CONTROLLER,
-        &controller_args(name, "lockstep", "3600", &config),
+        &controller_args(name, mode, "3600", &config),
     );
     wait_mid_run(&mut controller);
     (plant, controller)
@@ -403,7 +409,9 @@ fn restart_after_kill_9_of_the_controller_works() {
     let _ipc = exclusive();
     let name = instance("k9-ctrl");
     let scratch = Scratch::new(&name);
-    let (mut plant, mut controller) = start_long_pair(&scratch, &name);
+    // A real-time controller: it has a deadline, so the plant's watchdog
+    // guards it (a lockstep one has none, see the next test).
+    let (mut plant, mut controller) = start_long_pair_in(&scratch, &name, "realtime");
     let controller_pid = controller.pid();
     controller.kill_9_and_reap();
     assert_stale_node("controller", &name, controller_pid);
@@ -419,6 +427,37 @@ fn restart_after_kill_9_of_the_controller_works() {
     assert!(u64_of(&p, "safe_torque_cycles") >= 1, "{p}");
     assert!(u64_of(&p, "commands_applied") > 0, "{p}");
     restart_cleans_up(&scratch, &name, &[("controller", controller_pid)]);
+}
+
+/// A lockstep controller's commands carry `NO_DEADLINE`: the follow
+/// plant's watchdog (on, by default) is not armed for them, so after a
+/// `kill -9` the plant stands still and republishes instead of taking the
+/// clock, whatever time passes (docs/CONTRACT.md, "Watchdog"); a new
+/// controller then pairs and runs.
+#[test]
+fn killing_a_lockstep_controller_leaves_a_follow_plant_standing() {
+    let _ipc = exclusive();
+    let name = instance("k9-lock");
+    let scratch = Scratch::new(&name);
+    let (mut plant, mut controller) = start_long_pair(&scratch, &name);
+    controller.kill_9_and_reap();
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let config = scratch.write("fast-log-2.toml", FAST_LOG);
+    let mut next = Proc::spawn(
+        &scratch,
+        "controller-2",
+        CONTROLLER,
+        &controller_args(&name, "lockstep", "0.5", &config),
+    );
+    next.wait_for_code(0);
+    assert_eq!(u64_of(&next.json(), "cycles"), 500, "{}", next.dump());
+    plant.signal(libc::SIGTERM);
+    plant.wait_for_code(0);
+    let p = plant.json();
+    for key in ["watchdog_trips", "held_cycles"] {
+        assert_eq!(u64_of(&p, key), 0, "{key}: {p}");
+    }
+    assert_eq!(u64_of(&p, "pairings"), 2, "{p}");
 }
 
 #[test]

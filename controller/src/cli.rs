@@ -139,6 +139,9 @@ pub struct ControllerSummary {
     /// States not used for being implausible (off the wall, too fast, back
     /// in time).
     pub states_rejected_implausible: u64,
+    /// Lockstep: samples the plant ran on its own clock between cycles (0
+    /// in a deterministic run; see `ControllerCounters`).
+    pub plant_own_clock_samples: u64,
     /// Real-time settings actually in force.
     pub realtime: RealtimeInForce,
     /// Why it stopped early, if it did.
@@ -247,6 +250,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         plant_bridge_faults: report.counters.plant_bridge_faults,
         states_foreign: report.counters.states_foreign,
         states_rejected_implausible: report.counters.states_rejected_implausible,
+        plant_own_clock_samples: report.counters.plant_own_clock_samples,
         realtime,
         error: result.as_ref().err().map(|e| e.to_string()),
     };

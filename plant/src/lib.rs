@@ -2,8 +2,9 @@
 //!
 //! ```text
 //! bridge     the Bridge trait: configure, activate, read, write, deactivate
-//! runtime    PlantRuntime: validation, watchdog, safe torque, clockings,
-//!            state publication with flags and counters (written once)
+//! runtime    PlantRuntime, one module per rule of docs/CONTRACT.md:
+//!            pairing, validation, watchdog (and hold stage), clocking,
+//!            bridge_io (faults, state publication), counters
 //! settings   [plant] and the runtime settings
 //! sim        the simulated five-bar on its wall, as one bridge   (eqs. 1-6)
 //! mock       a mirror bridge with fault injection

@@ -203,12 +203,17 @@ impl Proc {
     /// Waits for the exit (reaping the child). A child still running after
     /// [`HANG`] is killed and the test fails.
     pub fn wait(&mut self) -> ExitStatus {
-        let until = Instant::now() + HANG;
+        self.wait_within(HANG)
+    }
+
+    /// [`Self::wait`] with another limit than [`HANG`], for a long run.
+    pub fn wait_within(&mut self, limit: Duration) -> ExitStatus {
+        let until = Instant::now() + limit;
         while !self.exited() {
             if Instant::now() > until {
                 self.put_down();
                 panic!(
-                    "{} (pid {}) did not exit within {HANG:?}\n{}",
+                    "{} (pid {}) did not exit within {limit:?}\n{}",
                     self.label,
                     self.pid(),
                     self.dump()

@@ -341,7 +341,7 @@ impl<B: Bridge> PlantRuntime<B> {
                     hold_last_periods = self.settings.hold_last_periods,
                     held_samples = self.watchdog.held_in_stage(),
                     last_command_sequence = self.last_processed,
-                    "no command within the watchdog time and the hold stage: applying the safe torque"
+                    "no command within the watchdog time: applying the safe torque"
                 );
                 Torque::Safe
             }
