@@ -13,7 +13,8 @@
 //! and the median; asserts nothing.
 //!
 //! `cargo bench --bench foreign_traffic` (about 10 s; `NNCOMP_FOREIGN_TRIALS`
-//! sets the trials, default 7).
+//! sets the trials, default 7; `NNCOMP_PLANT=path` runs another plant
+//! binary, e.g. one built before the fix, to compare).
 
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -46,8 +47,12 @@ struct Trial {
     plant: Value,
 }
 
+/// The plant under test: `NNCOMP_PLANT` (another build, say the one before
+/// issue 19, to compare), else this build's `nncomp-plant`.
 fn start_plant(instance: &str) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_nncomp-plant"))
+    let program =
+        std::env::var("NNCOMP_PLANT").unwrap_or_else(|_| env!("CARGO_BIN_EXE_nncomp-plant").into());
+    Command::new(program)
         .args(["--instance", instance, "--json"])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -64,7 +69,7 @@ fn wait_until(what: &str, mut done: impl FnMut() -> bool) {
 }
 
 fn trial(instance: &str) -> Trial {
-    let mut plant = start_plant(instance);
+    let plant = start_plant(instance);
     let monitor = {
         let mut m = None;
         wait_until("the plant's services", || {
