@@ -34,7 +34,7 @@ fn pair(label: &str, plant_args: &[&str], mode: &str) -> (Scratch, Proc, Proc) {
 }
 
 #[test]
-fn a_lockstep_controller_against_a_free_run_plant_is_warned_about_and_counted() {
+fn a_lockstep_controller_against_a_free_run_plant_is_warned_about() {
     let _ipc = shared();
     let (_scratch, plant, controller) =
         pair("mismatch-free", &["--clock", "free-run"], "--lockstep");
