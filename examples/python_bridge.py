@@ -5,55 +5,148 @@ It stands where `nncomp-plant` (or a bridge to real hardware) stands: it
 publishes `nncomp::JointState` on `nncomp/<instance>/joint_state` and reads
 `nncomp::TorqueCommand` from `nncomp/<instance>/torque_command`, using the
 official iceoryx2 0.10.0 Python bindings (`pip install iceoryx2==0.10.0`).
+It implements the whole plant side of the contract and passes
+`nncomp conform --instance <name>` with the checker's default options.
 
 There is no physics. The joints stay at q = (1.7174, 3.0663) rad (about the
 default start on the wall) with dq = 0 and a contact force of 0 N. The
-clocking is the contract's "follow" clocking: every command received gives
-exactly one new state, `sequence` + 1, `time_s` = `sequence` * 0.001, and
+clocking is the contract's "follow" clocking: every command judged gives
+exactly one new sample, whatever the verdict (and once the watchdog has
+expired, the bridge's own clock gives one per period, below): a new state,
+`sequence` + 1, `time_s` = `sequence` * 0.001, and
 `last_command_sequence` = the highest sequence of the commands processed
 (applied, disabled, or refused for their values, i.e. non-finite or over the
 limit, which sets COMMAND_REJECTED), so that every such command is answered;
-stale and wrong-layout commands leave it unchanged. Staleness is judged
-against the last command applied or disabled. While no command arrives, the
-last state is republished every 10 ms.
+stale, too-far-ahead and wrong-layout commands leave it unchanged. While no
+command arrives, the last state is republished every 10 ms. The torque
+itself is not applied anywhere: a real bridge writes it to its drives where
+`Bridge.handle` and `Bridge.silence_sample` say so.
 
-Each command goes through the contract's checks in the contract's order
-(layout, staleness, ENABLE, finiteness, limit). The torque itself is not
-applied anywhere. The torque limit is 50 N m by default, like nncomp-plant's
-(--torque-limit; `inf` turns it off): with the joints frozen, the
-controller's integral action winds the torque up past 50 N m within about
-120 commands, and from then on they are refused. A real bridge writes the
-torque to its drives where `handle` says so.
+Validation. Each command goes through the contract's checks in the
+contract's order; the first that fails decides. A refused command's sample
+runs the safe torque and its state has COMMAND_REJECTED set:
 
-The contract's watchdog (--watchdog-periods, default 3; 0 turns it off)
-arms with the first applied command and disarms on a disabled one. When no
-command has been applied for that many sample periods of wall time, it trips:
-WATCHDOG_TRIPPED is set, the safe torque applies (here: nothing to apply),
-and the bridge takes over the clock as a follow-clocked plant does, one
-sample per sample period on absolute CLOCK_MONOTONIC deadlines (missed
-periods skipped), until a newer valid command comes: an applied one clears
-the flag, a disabled one ends the takeover and leaves the flag set. While it
-is armed, the bridge polls for commands in 100 us sleeps instead of blocking
-on command_ready (a timed wait of 1 ms takes 4-12 ms on these machines).
+1. magic and layout version: refused (`commands_rejected_version`), not
+   answered;
+2. staleness: the sequence must be above the staleness reference, the
+   sequence of the last command applied or disabled by ANY controller since
+   this bridge started. The reference is never reset when the controller
+   changes, so a signed-off controller's commands cannot be replayed; a
+   controller must number its commands above every earlier one's (start at
+   CLOCK_MONOTONIC in ns, one apart, as nncomp-controller and
+   `nncomp conform` do). Refused (`commands_rejected_stale`), not answered;
+   a new publisher whose first command is stale gets a warning (at most one
+   a second);
+2a. the step bound, MAX_SEQUENCE_STEP = 2**20: while paired, the sequence
+   may be at most the reference + 2**20; while unpaired, at most
+   max(CLOCK_MONOTONIC now in ns, reference) + 2**20. Refused
+   (`commands_rejected_sequence`), not answered, nothing moves: no single
+   command can lift the reference (or `last_command_sequence`) out of
+   every controller's reach;
+3. ENABLE: without it the command is disabled (`commands_disabled`): the
+   safe torque for its sample, answered, the staleness reference moves to
+   it, the watchdog is disarmed. From the paired controller it is the
+   sign-off and unpairs, unless it carries KEEP_PAIRED (0x0004: "the safe
+   torque, but I am still in charge", sent by nncomp-controller when a
+   cycle asks for the safe torque, e.g. for an implausible state);
+4. finiteness, 5. the torque limit (--torque-limit, default 50 N m like
+   nncomp-plant's; `inf` turns it off): refused
+   (`commands_rejected_nonfinite`, `commands_rejected_limit`), answered.
+   Otherwise the command is applied (`commands_applied`). With the joints
+   frozen, the controller's integral action winds the torque up past
+   50 N m within about 120 commands, and from then on they are refused.
+
+Each sample runs an applied command's torque, the hold stage's torque
+(below) or the safe torque (here: nothing to apply), so that, with
+`samples` counting every state integrated, samples = commands_applied +
+held_cycles + safe_torque_samples.
+
+Pairing (CONTRACT.md "Pairing"). Unpaired at start. While unpaired every
+command is judged, and the first APPLIED one pairs the bridge with its
+publisher; disabled or refused commands do not pair. While paired, a
+command of any other publisher is foreign: not judged, not answered, no
+sample, not counted in `commands_received` but in `commands_foreign` (a
+line on stderr at most once a second). The pairing ends
+
+- with a disabled command of the paired controller without KEEP_PAIRED
+  (its sign-off), or
+- when the paired controller is gone: a foreign command arrives, the paired
+  controller has sent nothing (of any verdict) for more than
+  max(watchdog periods, 3) sample periods, and its iceoryx2 node is no
+  longer alive. That look at iceoryx2's node list reads the file system, so
+  it is made at most once every LIVENESS_CHECK_INTERVAL_NS (20 ms), however
+  much foreign traffic comes: a foreign command that finds it not due is
+  just foreign. After unpairing, that foreign command is judged normally
+  (and may pair). A controller that hangs but lives keeps the bridge.
+
+The iceoryx2 0.10.0 Python calls for this (the header's fields are
+properties, not methods):
+
+- who sent a command: `sample.header.publisher_id.value` (the publisher's
+  UniquePublisherId as an int: the pairing's key) and
+  `sample.header.node_id.value` (the UniqueNodeId of the publisher's node,
+  as an int: what the liveness check looks for), read before
+  `sample.delete()`;
+- whether that node lives: `iceoryx2.Node.list(iceoryx2.ServiceType.Ipc,
+  node.config)`, a list with one `iceoryx2.NodeState.Alive`, `Dead`,
+  `Inaccessible` or `Undefined` per node; the controller's node is alive
+  if an `Alive` entry `state` has `state[0].id.value` equal to the
+  sample's node id (`state[0]` is an AliveNodeView). Then, if a `Dead`
+  entry is listed, `node.try_cleanup_dead_nodes()` removes what dead nodes
+  left behind, as nncomp-plant does. A failing list
+  (`iceoryx2.NodeListFailure`) counts as alive: the bridge stays paired
+  rather than guess.
+
+Watchdog and hold stage, in wall time (CLOCK_MONOTONIC). With W =
+--watchdog-periods (default 3; 0 turns it off), H = --hold-periods (default
+20, like nncomp-plant's `hold_last_periods`; 0 turns the stage off), T the
+sample period (1 ms) and t_a the time the last applied command was judged:
+
+- the watchdog is armed when W > 0, a command has been applied, the last
+  disabled command (if any) came before the last applied one, and that
+  applied command did not carry NO_DEADLINE (0x0008: a lockstep controller
+  without a deadline; this bridge is follow-clocked, so it never arms its
+  watchdog for one, and a lockstep pair stays deterministic);
+- it expires when armed and now - t_a > W T. The bridge then takes over the
+  clock as a follow-clocked plant does: one sample at once, then one per
+  period on absolute CLOCK_MONOTONIC deadlines (missed periods skipped);
+- the hold stage: while now - t_a <= (W + H) T and the last command judged
+  was applied, each such sample keeps that command's torque and sets
+  TORQUE_HELD (0x0040; clear on every other sample), counted in
+  `held_cycles`. It is bounded in wall time, not in samples: a stall
+  shortens it;
+- the trip: the first sample after (W + H) T, or at expiry when there is
+  nothing to hold (the last command judged was refused, or H = 0), sets
+  WATCHDOG_TRIPPED (until the next applied command), counts
+  `watchdog_trips` and applies the safe torque from then on. The first
+  tripped sample comes at most (W + H + 1) T after t_a, plus wake-up
+  latency;
+- a command applied meanwhile ends the stage or the trip (the commands are
+  the clock again); a refused one gets its own safe-torque sample and ends
+  the hold (the next sample trips); a disabled one disarms the watchdog (no
+  trip; WATCHDOG_TRIPPED, if set, stays until a command is applied); a
+  foreign one changes nothing.
+
+With the watchdog off, a controller whose applied commands lack NO_DEADLINE
+gets a warning once per pairing (nothing guards a controller with a deadline
+that stops). While the watchdog is armed, the bridge polls for commands in
+100 us sleeps instead of blocking on command_ready (a timed wait of 1 ms
+takes 4-12 ms on these machines).
 
 --break MODE deliberately breaks the contract, for the tests of
 `nncomp conform` only (tests/conform.rs); never use it with a controller that
 drives anything:
 
 - `no-watchdog`: no watchdog, whatever --watchdog-periods says;
+- `no-hold`: no hold stage, whatever --hold-periods says: the watchdog trips
+  at the watchdog time;
 - `apply-nan`: a NaN torque is accepted and "applied" instead of refused (no
   COMMAND_REJECTED); to make that visible, the state of the sample it
   produced reports dq = NaN;
-- `no-echo`: last_command_sequence stays 0, so no command is ever answered.
-- `no-pairing`: every publisher's commands are judged, as before pairing.
-
-It pairs with one controller (CONTRACT.md "Pairing"): the publisher of the
-last applied command; other publishers' commands are ignored and counted
-(`commands_foreign`). It releases the pairing on a disabled command and,
-more simply than nncomp-plant's runtime (which asks iceoryx2 whether the
-paired node is alive), when the watchdog trips. It has no hold stage (the
-safe torque comes at the watchdog time; run `nncomp conform` against it with
-`--hold-periods 0`).
+- `no-echo`: last_command_sequence stays 0, so no command is ever answered;
+- `no-pairing`: every publisher's commands are judged, as before pairing;
+- `no-sequence-bound`: no check 2a: a command far ahead is applied (and
+  then every real command is stale).
 
 Stops after --commands N commands received (0: no limit), on SIGTERM or
 SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
@@ -66,12 +159,16 @@ SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
 numbers its commands from its start time on CLOCK_MONOTONIC in ns, one apart,
 so `last_sequence - first_sequence + 1` is the number of commands it sent.
 The other keys count each verdict (`commands_applied`, `commands_disabled`,
-`commands_rejected_*`), the states published, the watchdog's trips and
-safe-torque samples (`watchdog_trips`, `safe_torque_samples`), and the waits
-a signal interrupted (`wait_errors`). Diagnostics go to stderr; once its
-services are open and its first state is published, it prints a line
-starting with "python_bridge: ready" there (start the controller after that
-line: a lockstep controller waits only 2 s for the first state).
+`commands_rejected_version`, `_stale`, `_sequence`, `_nonfinite`,
+`_limit`), the foreign commands (`commands_foreign`), the pairings
+(`pairings`) and the looks at the node list (`liveness_checks`), the states
+integrated and published (`samples`, `states_published`), the hold stage's
+samples (`held_cycles`), the watchdog's trips and the safe-torque samples
+(`watchdog_trips`, `safe_torque_samples`), and the waits a signal
+interrupted (`wait_errors`). Diagnostics go to stderr; once its services are
+open and its first state is published, it prints a line starting with
+"python_bridge: ready" there (start the controller after that line: a
+lockstep controller waits only 2 s for the first state).
 """
 
 import argparse
@@ -104,10 +201,18 @@ STATE_WATCHDOG_TRIPPED = 1 << 1
 STATE_COMMAND_REJECTED = 1 << 2
 STATE_TORQUE_SATURATED = 1 << 3
 STATE_FAULT = 1 << 4
+STATE_BRIDGE_ERROR = 1 << 5
+STATE_TORQUE_HELD = 1 << 6
 
 # TorqueCommand.flags
 COMMAND_ENABLE = 1 << 0
 COMMAND_NN_ACTIVE = 1 << 1
+COMMAND_KEEP_PAIRED = 1 << 2
+COMMAND_NO_DEADLINE = 1 << 3
+
+# Check 2a: how far above the staleness reference (or, unpaired, above the
+# clock) a command's sequence may be.
+MAX_SEQUENCE_STEP = 1 << 20
 
 # Follow clocking: republish the last state this often while idle.
 REPUBLISH_INTERVAL_NS = 10_000_000
@@ -115,9 +220,18 @@ SAMPLE_PERIOD_S = 0.001
 SAMPLE_PERIOD_NS = 1_000_000
 # While the watchdog is armed, look for commands this often (ns).
 POLL_INTERVAL_NS = 100_000
+# The paired controller must have been silent this many sample periods at
+# least (or the watchdog periods, if more) before a foreign command makes
+# the bridge look at whether its node still lives.
+MIN_SILENT_PERIODS = 3
+# At most one look at iceoryx2's node list per this interval (ns).
+LIVENESS_CHECK_INTERVAL_NS = 20_000_000
+# Rate limit of the warnings about foreign and stale commands (ns).
+WARNING_INTERVAL_NS = 1_000_000_000
 
 # --break modes: deliberate contract violations for tests/conform.rs.
-BREAK_MODES = ("no-watchdog", "apply-nan", "no-echo", "no-pairing")
+BREAK_MODES = ("no-watchdog", "no-hold", "apply-nan", "no-echo", "no-pairing",
+               "no-sequence-bound")
 
 # The fixed configuration this stand-in reports, rad.
 Q_RAD = (1.7174, 3.0663)
@@ -262,7 +376,7 @@ def monotonic_ns():
 
 
 # ---------------------------------------------------------------------------
-# iceoryx2 ports, with exactly the settings of src/transport/mod.rs
+# iceoryx2 ports, with exactly the settings of core/src/transport/mod.rs
 # ---------------------------------------------------------------------------
 
 
@@ -323,33 +437,64 @@ def close_ports(ports):
 # ---------------------------------------------------------------------------
 
 
+def log(message):
+    print(f"python_bridge: {message}", file=sys.stderr, flush=True)
+
+
 class Bridge:
-    def __init__(self, ports, torque_limit_nm, watchdog_periods=3, breakage=None):
+    def __init__(self, ports, torque_limit_nm, watchdog_periods=3, hold_periods=20,
+                 breakage=None):
         self.ports = ports
         self.torque_limit_nm = torque_limit_nm
         self.breakage = breakage
         if breakage == "no-watchdog":
             watchdog_periods = 0
+        if breakage == "no-hold":
+            hold_periods = 0
+        self.watchdog_periods = watchdog_periods
+        # Wall time after the last applied command at which the watchdog
+        # expires, and at which the hold stage ends, ns.
         self.watchdog_ns = watchdog_periods * SAMPLE_PERIOD_NS
-        # Armed by an applied command, disarmed by a disabled one.
-        self.armed = False
+        self.hold_end_ns = (watchdog_periods + hold_periods) * SAMPLE_PERIOD_NS
+        # What arms the watchdog: a command applied, no disabled command
+        # since, and the last applied one without NO_DEADLINE.
+        self.applied_once = False
+        self.disarmed = False
+        self.no_deadline = False
+        # When the last applied command was judged (CLOCK_MONOTONIC ns).
         self.last_applied_ns = 0
+        # The torque of the last command judged if it was applied, else None:
+        # what the hold stage keeps.
+        self.hold_torque = None
         self.tripped = False
-        # The torque of the sample being published: the command's if it was
-        # applied, None for the safe torque.
+        # The torque of the sample being published: the command's (or the
+        # held one), None for the safe torque.
         self.torque = None
         self.sequence = 0  # of the last state published
-        # Sequence of the last command applied or disabled: the staleness
-        # reference.
-        self.last_applied = 0
+        # The staleness reference: the sequence of the last command applied
+        # or disabled, by any controller, since this bridge started.
+        self.reference = 0
         # Highest sequence of a command processed (applied, disabled, or
         # refused for its values): what the state reports as
         # last_command_sequence, so that a refused command is answered too.
+        # It never decreases.
         self.last_processed = 0
         self.flags = STATE_IN_CONTACT
-        # Pairing (CONTRACT.md "Pairing"): the publisher id of the controller
-        # whose command was applied last; others are ignored while set.
+        # Pairing (CONTRACT.md "Pairing"): (publisher id, node id) of the
+        # paired controller, or None; when it last sent a command of any
+        # verdict; the earliest time of the next look at the node list.
         self.paired = None
+        self.last_paired_command_ns = 0
+        self.next_liveness_check_ns = 0
+        # Warnings: once per pairing for a deadline nothing guards; at most
+        # once a second for foreign commands (with their count) and for a new
+        # publisher's stale first command.
+        self.deadline_warning_due = False
+        self.foreign_unreported = 0
+        self.last_foreign_warning_ns = -WARNING_INTERVAL_NS
+        self.last_stale_warning_ns = -WARNING_INTERVAL_NS
+        # The publisher of the last command judged.
+        self.last_judged_publisher = None
         self.counts = {
             "commands_foreign": 0,
             "commands_received": 0,
@@ -360,9 +505,14 @@ class Bridge:
             "commands_disabled": 0,
             "commands_rejected_version": 0,
             "commands_rejected_stale": 0,
+            "commands_rejected_sequence": 0,
             "commands_rejected_nonfinite": 0,
             "commands_rejected_limit": 0,
+            "pairings": 0,
+            "liveness_checks": 0,
+            "samples": 0,
             "states_published": 0,
+            "held_cycles": 0,
             "watchdog_trips": 0,
             "safe_torque_samples": 0,
             "wait_errors": 0,
@@ -391,12 +541,30 @@ class Bridge:
         self.ports["state_ready"].notify()
         self.counts["states_published"] += 1
 
-    def validate(self, cmd):
-        """The contract's order: layout, staleness, ENABLE, finiteness, limit."""
+    def integrate(self):
+        """One sample with self.torque (here: time advances, nothing
+        moves), then its state."""
+        self.counts["samples"] += 1
+        if self.torque is None:
+            self.counts["safe_torque_samples"] += 1
+        self.sequence += 1
+        self.publish()
+
+    def validate(self, cmd, now_ns):
+        """The contract's order: layout, staleness, step bound, ENABLE,
+        finiteness, limit."""
         if cmd.magic != TORQUE_COMMAND_MAGIC or cmd.layout_version != LAYOUT_VERSION:
             return "rejected_version"
-        if cmd.sequence <= self.last_applied:
+        if cmd.sequence <= self.reference:
             return "rejected_stale"
+        # Check 2a. Paired, the controller's own numbers go on from the
+        # reference; unpaired, a new controller starts from CLOCK_MONOTONIC
+        # ns (or from any small number above the reference). --break
+        # no-pairing judges every publisher as if unpaired.
+        paired = self.paired is not None and self.breakage != "no-pairing"
+        base = self.reference if paired else max(now_ns, self.reference)
+        if self.breakage != "no-sequence-bound" and cmd.sequence > base + MAX_SEQUENCE_STEP:
+            return "rejected_sequence"
         if not cmd.flags & COMMAND_ENABLE:
             return "disabled"
         tau = (cmd.torque_nm[0], cmd.torque_nm[1])
@@ -408,77 +576,184 @@ class Bridge:
             return "rejected_limit"
         return "applied"
 
-    def handle(self, cmd):
+    def dispatch(self, cmd, origin, now_ns):
+        """Pairing first: a foreign command is only counted (unless the
+        paired controller turns out to be gone); any other is judged."""
+        publisher = origin[0]
+        if self.paired is not None and publisher != self.paired[0]:
+            if self.breakage != "no-pairing" and not self.paired_controller_gone(now_ns):
+                self.note_foreign(now_ns)
+                return None
+        if self.paired is not None and publisher == self.paired[0]:
+            self.last_paired_command_ns = now_ns
+        return self.handle(cmd, origin, now_ns)
+
+    def handle(self, cmd, origin, now_ns):
+        """Judges one command, counts it, and runs its sample."""
         c = self.counts
         c["commands_received"] += 1
-        verdict = self.validate(cmd)
+        verdict = self.validate(cmd, now_ns)
         if verdict != "rejected_version":
             c["commands_valid"] += 1
             c["last_sequence"] = cmd.sequence
             if c["first_sequence"] == 0:
                 c["first_sequence"] = cmd.sequence
         c["commands_" + verdict] += 1
-        self.flags &= ~(STATE_COMMAND_REJECTED | STATE_TORQUE_SATURATED)
-        if verdict == "disabled":
-            # The controller sends one of these when it stops.
-            print(f"python_bridge: command {cmd.sequence} disabled: safe torque",
-                  file=sys.stderr, flush=True)
+        # Recomputed with every command; TORQUE_HELD with every sample.
+        self.flags &= ~(STATE_COMMAND_REJECTED | STATE_TORQUE_SATURATED | STATE_TORQUE_HELD)
         if verdict in ("applied", "disabled"):
-            # A real plant applies cmd.torque_nm ("applied") or its safe
-            # torque ("disabled") for one sample period here.
-            self.last_applied = cmd.sequence
+            self.reference = cmd.sequence
         else:
             # Refused: the safe torque for this sample; the state says so.
             self.flags |= STATE_COMMAND_REJECTED
         if verdict == "applied":
+            # A real plant applies cmd.torque_nm for one sample period here.
             self.torque = (cmd.torque_nm[0], cmd.torque_nm[1])
-            # Feeds, arms and clears the watchdog.
-            self.armed = True
-            self.last_applied_ns = monotonic_ns()
+            self.hold_torque = self.torque
+            # Feeds, arms (unless NO_DEADLINE) and clears the watchdog.
+            self.applied_once = True
+            self.disarmed = False
+            self.no_deadline = bool(cmd.flags & COMMAND_NO_DEADLINE)
+            self.last_applied_ns = now_ns
             if self.tripped:
                 self.tripped = False
                 self.flags &= ~STATE_WATCHDOG_TRIPPED
-                print(f"python_bridge: command {cmd.sequence} applied: watchdog cleared",
-                      file=sys.stderr, flush=True)
+                log(f"command {cmd.sequence} applied: watchdog cleared")
+            if self.paired is None:
+                self.pair(origin, cmd.sequence, now_ns)
+            if self.watchdog_ns == 0 and not self.no_deadline and self.deadline_warning_due:
+                self.deadline_warning_due = False
+                log("warning: the watchdog is off but the controller has a deadline "
+                    "(its commands lack NO_DEADLINE): nothing guards a controller that stops")
         else:
+            # The safe torque ("disabled", or refused); nothing to hold.
             self.torque = None
-            c["safe_torque_samples"] += 1
+            self.hold_torque = None
         if verdict == "disabled":
             # Disarms the watchdog (and ends a takeover); WATCHDOG_TRIPPED
             # stays set until a command is applied again.
-            self.armed = False
+            self.disarmed = True
+            keep = bool(cmd.flags & COMMAND_KEEP_PAIRED)
+            if keep:
+                log(f"command {cmd.sequence} disabled (KEEP_PAIRED): safe torque, still paired")
+            else:
+                # The controller signs off: the next one may pair.
+                if self.paired is not None and origin[0] == self.paired[0]:
+                    self.paired = None
+                log(f"command {cmd.sequence} disabled: safe torque")
         if verdict in ("applied", "disabled", "rejected_nonfinite", "rejected_limit"):
             # Processed: the next state answers it (last_command_sequence).
-            # A stale or foreign-layout command is not answered.
+            # A stale, too-far-ahead or foreign-layout command is not
+            # answered.
             self.last_processed = max(self.last_processed, cmd.sequence)
-        # Follow clocking: one new state per command received, whatever the
+        if verdict == "rejected_stale" and origin[0] != self.last_judged_publisher:
+            self.warn_stale(cmd.sequence, now_ns)
+        self.last_judged_publisher = origin[0]
+        # Follow clocking: one new state per command judged, whatever the
         # verdict.
-        self.sequence += 1
-        self.publish()
+        self.integrate()
         return verdict
+
+    def pair(self, origin, sequence, now_ns):
+        self.paired = origin
+        self.last_paired_command_ns = now_ns
+        self.deadline_warning_due = True
+        self.counts["pairings"] += 1
+        log(f"paired with publisher {origin[0]:#x} (command {sequence}): "
+            "commands of other publishers are ignored")
+
+    def note_foreign(self, now_ns):
+        """Counts a foreign command; a line at most once a second."""
+        self.counts["commands_foreign"] += 1
+        self.foreign_unreported += 1
+        if now_ns - self.last_foreign_warning_ns >= WARNING_INTERVAL_NS:
+            log(f"warning: ignored {self.foreign_unreported} command(s) from a publisher "
+                f"other than the paired controller ({self.counts['commands_foreign']} in all)")
+            self.foreign_unreported = 0
+            self.last_foreign_warning_ns = now_ns
+
+    def warn_stale(self, sequence, now_ns):
+        if now_ns - self.last_stale_warning_ns >= WARNING_INTERVAL_NS:
+            self.last_stale_warning_ns = now_ns
+            log(f"warning: a new publisher's command {sequence} is stale (at or below "
+                f"{self.reference}): number commands from CLOCK_MONOTONIC ns")
+
+    def paired_controller_gone(self, now_ns):
+        """A foreign command came: unpairs if the paired controller has been
+        silent for more than max(W, 3) periods and its node is no longer
+        alive. The node list is read at most once per
+        LIVENESS_CHECK_INTERVAL_NS, so that no foreign traffic can slow the
+        clock."""
+        silent_ns = max(self.watchdog_periods, MIN_SILENT_PERIODS) * SAMPLE_PERIOD_NS
+        if now_ns - self.last_paired_command_ns <= silent_ns:
+            return False
+        if now_ns < self.next_liveness_check_ns:
+            return False
+        self.next_liveness_check_ns = now_ns + LIVENESS_CHECK_INTERVAL_NS
+        self.counts["liveness_checks"] += 1
+        if self.node_alive(self.paired[1]):
+            return False
+        log("the paired controller's node is gone: unpaired, the next controller may pair")
+        self.paired = None
+        return True
+
+    def node_alive(self, node_id):
+        """Whether iceoryx2 lists the node `node_id` (an int, from
+        sample.header.node_id.value) as alive. Reads the file system."""
+        node = self.ports["node"]
+        try:
+            states = iox2.Node.list(iox2.ServiceType.Ipc, node.config)
+        except iox2.NodeListFailure as e:
+            # Cannot tell: stay paired rather than let another controller in.
+            log(f"the node list could not be read ({e!r}): still paired")
+            return True
+        # An entry is NodeState.Alive/Dead/Inaccessible/Undefined; its [0]
+        # is the node's view, whose id is its UniqueNodeId.
+        alive = any(isinstance(s, iox2.NodeState.Alive) and s[0].id.value == node_id
+                    for s in states)
+        if any(isinstance(s, iox2.NodeState.Dead) for s in states):
+            # As nncomp-plant does: what dead nodes left behind goes now
+            # (only when there are some: it costs as much as the list).
+            node.try_cleanup_dead_nodes()
+        return alive
+
+    def watchdog_armed(self):
+        return (self.watchdog_ns > 0 and self.applied_once and not self.disarmed
+                and not self.no_deadline)
 
     def watchdog_expired(self, now_ns):
         """Armed, and no command applied for more than the watchdog time."""
-        return (self.watchdog_ns > 0 and self.armed
-                and now_ns - self.last_applied_ns > self.watchdog_ns)
+        return self.watchdog_armed() and now_ns - self.last_applied_ns > self.watchdog_ns
 
-    def trip(self):
-        # Simpler than nncomp-plant's runtime, which asks iceoryx2 whether
-        # the paired node is alive: a controller silent past the watchdog
-        # time is released, so that a restarted one can pair.
-        self.paired = None
+    def silence_sample(self, now_ns):
+        """One sample of the bridge's own clock after the watchdog expired:
+        the hold stage's (the last applied torque, TORQUE_HELD) while the
+        last command judged was applied and the watchdog time plus the hold
+        stage has not passed in wall time; else the safe torque, tripping
+        the watchdog on the first such sample."""
+        if not self.tripped:
+            if (self.hold_torque is not None
+                    and now_ns - self.last_applied_ns <= self.hold_end_ns):
+                if not self.flags & STATE_TORQUE_HELD:
+                    log("no command within the watchdog time: holding the last torque")
+                # A real plant applies self.hold_torque again here.
+                self.torque = self.hold_torque
+                self.flags |= STATE_TORQUE_HELD
+                self.counts["held_cycles"] += 1
+                self.integrate()
+                return
+            self.trip(now_ns)
+        # A real plant applies its safe torque here.
+        self.torque = None
+        self.flags &= ~STATE_TORQUE_HELD
+        self.integrate()
+
+    def trip(self, now_ns):
         self.tripped = True
         self.flags |= STATE_WATCHDOG_TRIPPED
         self.counts["watchdog_trips"] += 1
-        print("python_bridge: no command within the watchdog time: safe torque, own clock",
-              file=sys.stderr, flush=True)
-
-    def safe_sample(self):
-        """One sample of the plant's own clock with the safe torque."""
-        self.torque = None
-        self.counts["safe_torque_samples"] += 1
-        self.sequence += 1
-        self.publish()
+        silent_ms = (now_ns - self.last_applied_ns) / 1e6
+        log(f"no command applied for {silent_ms:.1f} ms: watchdog tripped, safe torque, own clock")
 
     def poll_for_command(self, until_ns):
         """Polls the subscriber until a command waits or until_ns: 100 us
@@ -499,8 +774,11 @@ class Bridge:
             return None
         cmd = TorqueCommand()
         ctypes.memmove(ctypes.byref(cmd), sample.payload_ptr, ctypes.sizeof(cmd))
-        # Who sent it: iceoryx2's sample header names the publisher.
-        origin = sample.header.publisher_id.value
+        # Who sent it: iceoryx2's sample header names the publisher (the
+        # pairing's key) and its node (for the liveness check). Both are
+        # properties; .value is the id as an int.
+        header = sample.header
+        origin = (header.publisher_id.value, header.node_id.value)
         # Give the sample back at once: a subscriber may hold only a few.
         sample.delete()
         return cmd, origin
@@ -518,12 +796,13 @@ class Bridge:
             # flag. Anything else is worth a line.
             self.counts["wait_errors"] += 1
             if DEBUG:
-                print(f"python_bridge: timed_wait: {e!r}", file=sys.stderr, flush=True)
+                log(f"timed_wait: {e!r}")
 
     def run(self, max_commands, stop, deadline_ns):
         self.publish()
-        print(f"python_bridge: ready, pid {os.getpid()}", file=sys.stderr, flush=True)
+        log(f"ready, pid {os.getpid()}")
         last_publish_ns = monotonic_ns()
+        own_clock = False
         next_tick_ns = 0
         while not stop["now"]:
             if max_commands and self.counts["commands_received"] >= max_commands:
@@ -531,46 +810,42 @@ class Bridge:
             got = self.receive()
             if got is not None:
                 cmd, origin = got
-                if (self.breakage != "no-pairing" and self.paired is not None
-                        and origin != self.paired):
-                    # Another controller's command while paired: ignored
-                    # entirely (no sample, no answer), only counted.
-                    self.counts["commands_foreign"] += 1
-                    continue
-                verdict = self.handle(cmd)
-                if verdict == "applied":
-                    self.paired = origin
-                elif verdict == "disabled":
-                    self.paired = None
-                last_publish_ns = monotonic_ns()
-                continue
+                if self.dispatch(cmd, origin, monotonic_ns()) is not None:
+                    last_publish_ns = monotonic_ns()
             now = monotonic_ns()
             if deadline_ns and now >= deadline_ns:
-                print("python_bridge: --timeout reached", file=sys.stderr, flush=True)
+                log("--timeout reached")
                 break
             if self.watchdog_expired(now):
-                # Take over the clock: one safe-torque sample at once, then
-                # one per period on absolute deadlines, until a newer valid
-                # command comes.
-                if not self.tripped:
-                    self.trip()
+                # Take over the clock: one sample at once, then one per
+                # period on absolute deadlines (held, then safe), until a
+                # newer valid command comes. Checked after every command
+                # too, so that no stream of foreign or refused commands
+                # can hold the clock up.
+                if not own_clock:
+                    own_clock = True
                     next_tick_ns = now
                 if now >= next_tick_ns:
-                    self.safe_sample()
+                    self.silence_sample(now)
                     last_publish_ns = now
                     next_tick_ns += SAMPLE_PERIOD_NS
                     if next_tick_ns <= now:
                         # Missed whole periods are skipped, not caught up.
                         next_tick_ns = now + SAMPLE_PERIOD_NS - (now - next_tick_ns) % SAMPLE_PERIOD_NS
-                self.poll_for_command(next_tick_ns)
+                if got is None:
+                    self.poll_for_command(next_tick_ns)
+                continue
+            own_clock = False
+            if got is not None:
+                # Drain the commands waiting before anything else.
                 continue
             if now - last_publish_ns >= REPUBLISH_INTERVAL_NS:
                 self.publish()
                 last_publish_ns = now
             until_republish = REPUBLISH_INTERVAL_NS - (now - last_publish_ns)
-            if self.watchdog_ns > 0 and self.armed:
+            if self.watchdog_armed():
                 # A deadline is at stake: poll until the watchdog could
-                # trip or a republication is due.
+                # expire or a republication is due.
                 watchdog_at = self.last_applied_ns + self.watchdog_ns + 1
                 self.poll_for_command(min(watchdog_at, now + until_republish))
             else:
@@ -591,13 +866,19 @@ def main():
                         help="|tau_i| accepted, N m (default 50, nncomp-plant's; inf: no limit)")
     parser.add_argument("--watchdog-periods", type=int, default=3,
                         help="sample periods without an applied command before the watchdog "
-                        "trips (default 3; 0: off)")
+                        "expires (default 3; 0: off)")
+    parser.add_argument("--hold-periods", type=int, default=20,
+                        help="sample periods after the watchdog time during which the last "
+                        "applied torque is held (TORQUE_HELD) before the safe torque "
+                        "(default 20; 0: off)")
     parser.add_argument("--break", dest="breakage", choices=BREAK_MODES, default=None,
                         help="TEST ONLY: break the contract on purpose, for the tests of "
                         "`nncomp conform` (see the module docstring)")
     args = parser.parse_args()
     if args.watchdog_periods < 0:
         parser.error("--watchdog-periods must be >= 0")
+    if args.hold_periods < 0:
+        parser.error("--hold-periods must be >= 0")
     if math.isnan(args.torque_limit) or args.torque_limit <= 0:
         parser.error("--torque-limit must be > 0")
 
@@ -616,10 +897,10 @@ def main():
 
     deadline_ns = monotonic_ns() + int(args.timeout * 1e9) if args.timeout > 0 else 0
     ports = open_ports(args.instance)
-    bridge = Bridge(ports, args.torque_limit, args.watchdog_periods, args.breakage)
+    bridge = Bridge(ports, args.torque_limit, args.watchdog_periods, args.hold_periods,
+                    args.breakage)
     if args.breakage:
-        print(f"python_bridge: --break {args.breakage}: this bridge breaks the contract on purpose",
-              file=sys.stderr, flush=True)
+        log(f"--break {args.breakage}: this bridge breaks the contract on purpose")
     try:
         bridge.run(args.commands, stop, deadline_ns)
     finally:

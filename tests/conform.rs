@@ -28,9 +28,6 @@ use support::{exclusive, instance, python_ready, shared, u64_of, Proc, Scratch, 
 /// Safety net passed to the bridge, in s.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 
-/// The Python bridge has the contract's watchdog but no hold stage.
-const PYTHON: [&str; 2] = ["--hold-periods", "0"];
-
 /// Every check, in the order the report lists them.
 const CHECKS: [&str; 15] = [
     "services",
@@ -285,7 +282,7 @@ fn conform_passes_against_the_python_bridge() {
     let id = instance("py");
     let scratch = Scratch::new(&id);
     let mut bridge = bridge(&scratch, &id, &[]);
-    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &PYTHON);
+    let (code, report, conform) = conform_expecting_a_pass(&scratch, &id, &[]);
     assert_all_pass(code, &report, &conform, &bridge);
     bridge.signal(libc::SIGTERM);
     bridge.wait_for_code(0);
@@ -310,7 +307,7 @@ fn conform_fails_the_watchdog_check_against_a_bridge_without_watchdog() {
     let id = instance("nowd");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "no-watchdog"]);
-    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_fails(code, &report, "watchdog", &conform);
     let detail = check(&report, "watchdog")["detail"]
         .as_str()
@@ -328,7 +325,7 @@ fn conform_fails_the_pairing_check_against_a_bridge_that_does_not_pair() {
     let id = instance("nopair");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "no-pairing"]);
-    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_fails(code, &report, "ignores_foreign_publisher", &conform);
     let detail = check(&report, "ignores_foreign_publisher")["detail"]
         .as_str()
@@ -346,7 +343,7 @@ fn conform_fails_the_nan_check_against_a_bridge_that_applies_nan() {
     let id = instance("nan");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "apply-nan"]);
-    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_fails(code, &report, "rejects_nan", &conform);
     let detail = check(&report, "rejects_nan")["detail"]
         .as_str()
@@ -374,7 +371,7 @@ fn conform_fails_the_answers_check_against_a_bridge_that_never_answers() {
     let id = instance("noecho");
     let scratch = Scratch::new(&id);
     let _bridge = bridge(&scratch, &id, &["--break", "no-echo"]);
-    let (code, report, conform) = conform(&scratch, &id, &PYTHON);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_fails(code, &report, "answers", &conform);
     let detail = check(&report, "answers")["detail"]
         .as_str()
