@@ -300,12 +300,13 @@ impl Origin {
 }
 
 /// Whether the node of `origin` is alive (by iceoryx2's node list and
-/// file-lock liveness); a node no longer listed is gone. Not real-time
-/// safe: it reads the file system. Dead nodes found on the way are cleaned
-/// up.
+/// file-lock liveness); a node no longer listed is gone. A node list that
+/// cannot be read counts as alive: the plant stays paired rather than
+/// letting another publisher in on a failed read. Not real-time safe: it
+/// reads the file system. Dead nodes found on the way are cleaned up.
 fn origin_alive(own: &Node<Svc>, origin: &Origin) -> bool {
     let mut alive = false;
-    let _ = Node::<Svc>::list(own.config(), |state| {
+    let listed = Node::<Svc>::list(own.config(), |state| {
         if let NodeState::Alive(view) = &state {
             if *view.id() == origin.node {
                 alive = true;
@@ -314,6 +315,9 @@ fn origin_alive(own: &Node<Svc>, origin: &Origin) -> bool {
         }
         CallbackProgression::Continue
     });
+    if listed.is_err() {
+        return true;
+    }
     own.try_cleanup_dead_nodes();
     alive
 }
