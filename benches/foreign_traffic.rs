@@ -9,8 +9,13 @@
 //! plant's safety clock keeps its periods meanwhile: the tripped states
 //! seen in the window (one per 1 ms period would be 300), the largest gap
 //! between two of them, the foreign commands sent and counted, and the
-//! plant's node-list reads (`liveness_checks`). Prints one row per trial
-//! and the median; asserts nothing.
+//! plant's node-list reads (`liveness_checks`). Each trial also measures
+//! the same window without the foreign publisher (the machine's own
+//! stalls), interleaved. A node-list read costs more the more iceoryx2
+//! nodes the machine has; the bench opens `NNCOMP_FOREIGN_NODES` (default
+//! 16) idle nodes of another instance beside the plant, as monitors and
+//! other pairs would. Prints one row per trial and the medians; asserts
+//! nothing.
 //!
 //! `cargo bench --bench foreign_traffic` (about 10 s; `NNCOMP_FOREIGN_TRIALS`
 //! sets the trials, default 7; `NNCOMP_PLANT=path` runs another plant
@@ -68,7 +73,7 @@ fn wait_until(what: &str, mut done: impl FnMut() -> bool) {
     }
 }
 
-fn trial(instance: &str) -> Trial {
+fn trial(instance: &str, foreign_traffic: bool) -> Trial {
     let plant = start_plant(instance);
     let monitor = {
         let mut m = None;
@@ -99,11 +104,14 @@ fn trial(instance: &str) -> Trial {
         tripped
     });
 
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = Arc::new(AtomicBool::new(!foreign_traffic));
     let sender = {
         let stop = Arc::clone(&stop);
         let instance = instance.to_owned();
         std::thread::spawn(move || {
+            if stop.load(Ordering::Relaxed) {
+                return 0;
+            }
             let foreign = ControllerPorts::open(&instance).expect("the foreign ports");
             let mut sent = 0;
             let start = monotonic_ns();
@@ -158,32 +166,61 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(7);
+    let extra_nodes: usize = std::env::var("NNCOMP_FOREIGN_NODES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(16);
+    let bystanders: Vec<StateMonitorPorts> = (0..extra_nodes)
+        .map(|k| {
+            StateMonitorPorts::open(&format!(
+                "foreign-bench-bystander-{}-{k}",
+                std::process::id()
+            ))
+            .expect("an idle node")
+        })
+        .collect();
     println!(
-        "foreign publisher at 1 kHz for {} ms beside a tripped follow plant whose controller is alive and silent",
-        WINDOW.as_millis()
+        "a tripped follow plant whose controller is alive and silent, {} ms windows, {} idle nodes beside it",
+        WINDOW.as_millis(),
+        bystanders.len()
     );
     println!(
-        "trial  tripped states  kept   largest gap  foreign sent  foreign counted  node-list reads"
+        "trial  traffic      tripped states  kept   largest gap  foreign sent  foreign counted  node-list reads"
     );
-    let mut kept = Vec::new();
+    let mut kept = [Vec::new(), Vec::new()];
     for k in 0..trials {
-        let t = trial(&format!("foreign-bench-{}-{k}", std::process::id()));
-        let share = t.tripped_states as f64 / WINDOW.as_millis() as f64;
-        kept.push(share);
+        for (i, traffic) in [false, true].into_iter().enumerate() {
+            let t = trial(
+                &format!("foreign-bench-{}-{k}-{i}", std::process::id()),
+                traffic,
+            );
+            let share = t.tripped_states as f64 / WINDOW.as_millis() as f64;
+            kept[i].push(share);
+            println!(
+                "{k:>5}  {:<11}  {:>14}  {:>4.0}%  {:>8.2} ms  {:>12}  {:>15}  {:>15}",
+                if traffic { "1 kHz" } else { "none" },
+                t.tripped_states,
+                100.0 * share,
+                t.max_gap_ms,
+                t.sent,
+                t.plant["commands_foreign"],
+                t.plant["liveness_checks"],
+            );
+        }
+    }
+    for (i, what) in [
+        "without foreign traffic",
+        "with a foreign publisher at 1 kHz",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let v = &mut kept[i];
+        v.sort_by(f64::total_cmp);
         println!(
-            "{k:>5}  {:>14}  {:>4.0}%  {:>8.2} ms  {:>12}  {:>15}  {:>15}",
-            t.tripped_states,
-            100.0 * share,
-            t.max_gap_ms,
-            t.sent,
-            t.plant["commands_foreign"],
-            t.plant["liveness_checks"],
+            "periods kept {what}: median {:.1}%, worst {:.1}%",
+            100.0 * v[v.len() / 2],
+            100.0 * v[0]
         );
     }
-    kept.sort_by(f64::total_cmp);
-    println!(
-        "periods kept: median {:.1}%, worst {:.1}% (issue 19 asks >= 95% in every trial)",
-        100.0 * kept[kept.len() / 2],
-        100.0 * kept[0]
-    );
 }

@@ -74,7 +74,7 @@ line on stderr at most once a second). The pairing ends
   controller has sent nothing (of any verdict) for more than
   max(watchdog periods, 3) sample periods, and its iceoryx2 node is no
   longer alive. That look at iceoryx2's node list reads the file system, so
-  it is made at most once every LIVENESS_CHECK_INTERVAL_NS (20 ms), however
+  it is made at most once every LIVENESS_CHECK_INTERVAL_NS (100 ms), however
   much foreign traffic comes: a foreign command that finds it not due is
   just foreign. After unpairing, that foreign command is judged normally
   (and may pair). A controller that hangs but lives keeps the bridge.
@@ -225,7 +225,7 @@ POLL_INTERVAL_NS = 100_000
 # the bridge look at whether its node still lives.
 MIN_SILENT_PERIODS = 3
 # At most one look at iceoryx2's node list per this interval (ns).
-LIVENESS_CHECK_INTERVAL_NS = 20_000_000
+LIVENESS_CHECK_INTERVAL_NS = 100_000_000
 # Rate limit of the warnings about foreign and stale commands (ns).
 WARNING_INTERVAL_NS = 1_000_000_000
 

@@ -31,7 +31,10 @@ use iceoryx2::service::header::payload_header::PayloadHeader;
 
 use crate::wire::{self, JointState, ServiceNames, Telemetry, TimingWindow, TorqueCommand};
 
+mod liveness;
 pub mod rt_service;
+
+pub use liveness::LivenessProbe;
 
 /// The service flavour every port of this project uses: `ipc::Service`
 /// with pooled sample state, so that publishing allocates nothing.
@@ -299,29 +302,6 @@ impl Origin {
     }
 }
 
-/// Whether the node of `origin` is alive (by iceoryx2's node list and
-/// file-lock liveness); a node no longer listed is gone. A node list that
-/// cannot be read counts as alive: the plant stays paired rather than
-/// letting another publisher in on a failed read. Not real-time safe: it
-/// reads the file system. Dead nodes found on the way are cleaned up.
-fn origin_alive(own: &Node<Svc>, origin: &Origin) -> bool {
-    let mut alive = false;
-    let listed = Node::<Svc>::list(own.config(), |state| {
-        if let NodeState::Alive(view) = &state {
-            if *view.id() == origin.node {
-                alive = true;
-                return CallbackProgression::Stop;
-            }
-        }
-        CallbackProgression::Continue
-    });
-    if listed.is_err() {
-        return true;
-    }
-    own.try_cleanup_dead_nodes();
-    alive
-}
-
 /// The plant's side: publishes joint states, receives commands.
 pub struct PlantPorts {
     state: Publisher<Svc, JointState, ()>,
@@ -389,11 +369,14 @@ impl PlantPorts {
             .map(|sample| (*sample, Origin::of(&sample))))
     }
 
-    /// Whether the node that sent as `origin` is still alive. Not real-time
-    /// safe (reads the node list): the runtime asks only while its paired
-    /// controller is silent.
-    pub fn origin_alive(&self, origin: &Origin) -> bool {
-        origin_alive(&self.node, origin)
+    /// A probe that tells whether the node of an [`Origin`] is alive, from
+    /// a background thread (see [`LivenessProbe`]). Not real-time: start it
+    /// at start-up.
+    pub fn liveness_probe(&self) -> Result<LivenessProbe, TransportError> {
+        LivenessProbe::spawn(self.node.config()).map_err(|e| TransportError::Setup {
+            what: "the liveness probe's thread".into(),
+            detail: e.to_string(),
+        })
     }
 
     /// Waits up to `timeout` for a controller's wake-up (zero: only drains).

@@ -39,6 +39,11 @@ impl<B: Bridge> PlantRuntime<B> {
         let mut next_own_tick_ns = 0;
         let mut own_clock = false;
         while !stop.load(Ordering::Relaxed) {
+            if let Some(torque) = self.after_liveness_answer(clock.now_ns()) {
+                self.sample(torque)?;
+                last_publish_ns = clock.now_ns();
+                continue;
+            }
             if let Some((cmd, origin)) = self.ports.receive_with_origin()? {
                 // A foreign command is not answered and takes no sample.
                 if let Some(torque) = self.judge(&cmd, origin, clock.now_ns()) {
@@ -118,6 +123,9 @@ impl<B: Bridge> PlantRuntime<B> {
         while !stop.load(Ordering::Relaxed) {
             clock.sleep_until_ns(deadline);
             let now = clock.now_ns();
+            if let Some(torque) = self.after_liveness_answer(now) {
+                self.held = torque;
+            }
             while let Some((cmd, origin)) = self.ports.receive_with_origin()? {
                 if let Some(torque) = self.judge(&cmd, origin, now) {
                     self.held = torque;

@@ -32,7 +32,9 @@ pub struct PlantCounters {
     /// Refused: sequence too far ahead (`wire::MAX_SEQUENCE_STEP`).
     pub commands_rejected_sequence: u64,
     /// Ignored: sent by another publisher than the paired controller's
-    /// (not counted in `commands_received`).
+    /// (not counted in `commands_received`). The newest of them, judged
+    /// after the paired controller's node was found gone, is not counted
+    /// here but in `commands_received`.
     pub commands_foreign: u64,
     /// Times a controller was paired with.
     pub pairings: u64,

@@ -28,7 +28,7 @@ pub mod watchdog;
 use std::sync::atomic::AtomicBool;
 
 use nncomp_core::rt::clock::MonotonicClock;
-use nncomp_core::transport::{Origin, PlantPorts, TransportError};
+use nncomp_core::transport::{LivenessProbe, Origin, PlantPorts, TransportError};
 use nncomp_core::wire::{command_flags, state_flags, TorqueCommand};
 
 use crate::bridge::{Bridge, BridgeError, Fault, Measured};
@@ -36,7 +36,7 @@ use crate::settings::{Clocking, RuntimeSettings};
 
 pub use clocking::REPUBLISH_INTERVAL_NS;
 pub use counters::PlantCounters;
-pub use pairing::{Admission, Pairing, LIVENESS_CHECK_INTERVAL_NS};
+pub use pairing::{Admission, Answer, Liveness, Pairing, LIVENESS_CHECK_INTERVAL_NS};
 pub use validation::{validate, SequenceWindow, Torque, Verdict};
 pub use watchdog::{Silence, Watchdog};
 
@@ -87,6 +87,13 @@ pub struct PlantRuntime<B: Bridge> {
     held: Torque,
     watchdog: Watchdog,
     pairing: Pairing<Origin>,
+    /// Answers whether a silent paired controller's node is alive, from a
+    /// thread of its own.
+    probe: LivenessProbe,
+    /// The newest foreign command while a question about the paired
+    /// controller is out: judged if the answer is "gone" (a restarted
+    /// lockstep controller sends its first command once and waits).
+    candidate: Option<(TorqueCommand, Origin)>,
     /// Transient faults in a row.
     transient_in_row: u32,
     /// Free-run: the next sample must use the safe torque (a read failed).
@@ -119,9 +126,12 @@ impl<B: Bridge> PlantRuntime<B> {
             Err(fault) => return Err(RuntimeError::Bridge { fault, time_s: 0.0 }),
         };
         let silent_ns = u64::from(settings.watchdog_periods.max(3)) * settings.period_ns;
+        let probe = ports.liveness_probe()?;
         Ok(Self {
             bridge,
             ports,
+            probe,
+            candidate: None,
             watchdog: Watchdog::new(&settings),
             pairing: Pairing::new(silent_ns),
             settings,
@@ -178,27 +188,41 @@ impl<B: Bridge> PlantRuntime<B> {
     /// `now_ns`: the torque to apply, or `None` for a foreign command
     /// (ignored: not answered, no sample).
     fn judge(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Option<Torque> {
-        let ports = &self.ports;
         let counters = &mut self.counters;
-        let admission = self.pairing.admit(
-            origin,
-            now_ns,
-            |paired| ports.origin_alive(paired),
-            || counters.liveness_checks += 1,
-        );
+        let admission = self.pairing.admit(origin, now_ns, &mut self.probe, || {
+            counters.liveness_checks += 1
+        });
         match admission {
             Admission::Foreign => {
                 self.note_foreign(now_ns);
+                self.candidate = Some((*cmd, origin));
                 None
             }
-            Admission::JudgeAfterUnpairing => {
+            Admission::Judge => Some(self.judge_admitted(cmd, origin, now_ns)),
+        }
+    }
+
+    /// Looks for the liveness probe's answer about a silent paired
+    /// controller. When its node is gone the plant unpairs and judges the
+    /// newest foreign command received meanwhile: the torque of its
+    /// sample, if there is one. Real-time safe (atomics only).
+    fn after_liveness_answer(&mut self, now_ns: u64) -> Option<Torque> {
+        match self.pairing.poll(&self.probe) {
+            Answer::None => None,
+            Answer::Alive => {
+                self.candidate = None;
+                None
+            }
+            Answer::Gone => {
                 tracing::warn!(
                     last_command_sequence = self.last_processed,
                     "the paired controller's node is gone: unpaired, the next controller may pair"
                 );
-                Some(self.judge_admitted(cmd, origin, now_ns))
+                let (cmd, origin) = self.candidate.take()?;
+                // Counted as foreign when it came; it is judged after all.
+                self.counters.commands_foreign = self.counters.commands_foreign.saturating_sub(1);
+                Some(self.judge_admitted(&cmd, origin, now_ns))
             }
-            Admission::Judge => Some(self.judge_admitted(cmd, origin, now_ns)),
         }
     }
 

@@ -1,14 +1,35 @@
 //! One controller at a time: docs/CONTRACT.md, "Pairing". The state of the
 //! pairing and the rule that decides whether a command is judged at all;
-//! generic over the sender's identity so that it is tested without
-//! iceoryx2.
+//! generic over the sender's identity and the liveness probe, so that it
+//! is tested without iceoryx2.
 
-/// Reads of iceoryx2's node list (to see whether a silent paired
-/// controller is gone) are at least this far apart, ns. The read touches
-/// the file system and takes a good part of a millisecond, so a foreign
-/// publisher must not be able to trigger it at its own rate: at one read
-/// per 20 ms the plant's own clock keeps its periods (benches/foreign_traffic.rs).
-pub const LIVENESS_CHECK_INTERVAL_NS: u64 = 20_000_000;
+use nncomp_core::transport::{LivenessProbe, Origin};
+
+/// Questions about a silent paired controller's node are at least this far
+/// apart, ns. They are answered off the real-time thread
+/// ([`LivenessProbe`]), and the bound keeps that thread's node-list reads
+/// (milliseconds each on a machine with many nodes) to a few per second
+/// under a flood of foreign commands.
+pub const LIVENESS_CHECK_INTERVAL_NS: u64 = 100_000_000;
+
+/// Asks whether a sender's node is alive without waiting for the answer.
+pub trait Liveness<O> {
+    /// Asks about `origin`'s node; the question's number, or `None` while
+    /// an earlier question is unanswered.
+    fn ask(&mut self, origin: &O) -> Option<u64>;
+    /// The answer to `question`, once it came.
+    fn answer(&self, question: u64) -> Option<bool>;
+}
+
+impl Liveness<Origin> for LivenessProbe {
+    fn ask(&mut self, origin: &Origin) -> Option<u64> {
+        LivenessProbe::ask(self, origin)
+    }
+
+    fn answer(&self, question: u64) -> Option<bool> {
+        LivenessProbe::answer(self, question)
+    }
+}
 
 /// Whether a command is judged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,9 +38,17 @@ pub enum Admission {
     Judge,
     /// From another publisher while paired: ignored.
     Foreign,
-    /// From another publisher, but the paired controller was silent and
-    /// its node is gone: unpaired, and this command is judged.
-    JudgeAfterUnpairing,
+}
+
+/// What an answer about the paired controller said.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Answer {
+    /// No answer (yet), or no question out.
+    None,
+    /// Its node is alive: still paired.
+    Alive,
+    /// Its node is gone: unpaired now.
+    Gone,
 }
 
 /// The pairing of a plant (see the module docs).
@@ -28,10 +57,11 @@ pub struct Pairing<O> {
     paired: Option<O>,
     /// When the paired controller's last command (of any verdict) arrived.
     last_paired_command_ns: u64,
-    /// Silence after which the paired controller's node is checked:
+    /// Silence after which the paired controller's node is asked about:
     /// `max(watchdog_periods, 3)` periods.
     silent_ns: u64,
-    next_liveness_check_ns: u64,
+    next_question_ns: u64,
+    question: Option<u64>,
 }
 
 impl<O: Copy + Eq> Pairing<O> {
@@ -41,7 +71,8 @@ impl<O: Copy + Eq> Pairing<O> {
             paired: None,
             last_paired_command_ns: 0,
             silent_ns,
-            next_liveness_check_ns: 0,
+            next_question_ns: 0,
+            question: None,
         }
     }
 
@@ -51,16 +82,17 @@ impl<O: Copy + Eq> Pairing<O> {
     }
 
     /// Decides on a command of `origin` received at `now_ns`. A command of
-    /// another publisher while paired asks `alive` (the node-list read)
-    /// only when the paired controller has been silent for `silent_ns` and
-    /// no check was made in the last [`LIVENESS_CHECK_INTERVAL_NS`];
-    /// `checked` is called for each such read.
+    /// another publisher while paired is foreign; when the paired
+    /// controller has been silent for `silent_ns`, it also asks `probe`
+    /// (at most once per [`LIVENESS_CHECK_INTERVAL_NS`], one question at a
+    /// time) whether the paired node is alive, calling `asked` when it
+    /// does. The answer comes later, through [`Self::poll`].
     pub fn admit(
         &mut self,
         origin: O,
         now_ns: u64,
-        alive: impl FnOnce(&O) -> bool,
-        checked: impl FnOnce(),
+        probe: &mut impl Liveness<O>,
+        asked: impl FnOnce(),
     ) -> Admission {
         let Some(paired) = self.paired else {
             return Admission::Judge;
@@ -70,27 +102,47 @@ impl<O: Copy + Eq> Pairing<O> {
             return Admission::Judge;
         }
         let silent = now_ns.saturating_sub(self.last_paired_command_ns) > self.silent_ns;
-        if !silent || now_ns < self.next_liveness_check_ns {
-            return Admission::Foreign;
+        if silent && self.question.is_none() && now_ns >= self.next_question_ns {
+            if let Some(question) = probe.ask(&paired) {
+                self.question = Some(question);
+                self.next_question_ns = now_ns.saturating_add(LIVENESS_CHECK_INTERVAL_NS);
+                asked();
+            }
         }
-        self.next_liveness_check_ns = now_ns.saturating_add(LIVENESS_CHECK_INTERVAL_NS);
-        checked();
-        if alive(&paired) {
-            return Admission::Foreign;
+        Admission::Foreign
+    }
+
+    /// Looks for the answer to an open question: [`Answer::Gone`] unpairs.
+    /// Real-time safe.
+    pub fn poll(&mut self, probe: &impl Liveness<O>) -> Answer {
+        let Some(question) = self.question else {
+            return Answer::None;
+        };
+        match probe.answer(question) {
+            None => Answer::None,
+            Some(true) => {
+                self.question = None;
+                Answer::Alive
+            }
+            Some(false) => {
+                self.question = None;
+                self.paired = None;
+                Answer::Gone
+            }
         }
-        self.paired = None;
-        Admission::JudgeAfterUnpairing
     }
 
     /// Pairs with `origin` (its command at `now_ns` was applied).
     pub fn pair(&mut self, origin: O, now_ns: u64) {
         self.paired = Some(origin);
         self.last_paired_command_ns = now_ns;
+        self.question = None;
     }
 
     /// Ends the pairing (the controller signed off).
     pub fn release(&mut self) {
         self.paired = None;
+        self.question = None;
     }
 }
 
@@ -100,58 +152,93 @@ mod tests {
 
     const MS: u64 = 1_000_000;
 
+    /// A probe whose answers the test gives: `alive` for every question,
+    /// answered only once `answered` is set.
+    #[derive(Default)]
+    struct Fake {
+        asked: u64,
+        answered: bool,
+        alive: bool,
+    }
+
+    impl Liveness<u32> for Fake {
+        fn ask(&mut self, _: &u32) -> Option<u64> {
+            self.asked += 1;
+            self.answered = false;
+            Some(self.asked)
+        }
+        fn answer(&self, question: u64) -> Option<bool> {
+            (self.answered && question == self.asked).then_some(self.alive)
+        }
+    }
+
     #[test]
     fn anyone_is_judged_while_unpaired_and_only_the_paired_one_after() {
         let mut p = Pairing::new(3 * MS);
-        assert_eq!(p.admit(7, 0, |_| true, || ()), Admission::Judge);
+        let mut probe = Fake::default();
+        assert_eq!(p.admit(7, 0, &mut probe, || ()), Admission::Judge);
         p.pair(7, 0);
-        assert_eq!(p.admit(7, MS, |_| true, || ()), Admission::Judge);
+        assert_eq!(p.admit(7, MS, &mut probe, || ()), Admission::Judge);
+        assert_eq!(p.admit(8, MS, &mut probe, || ()), Admission::Foreign);
         assert_eq!(
-            p.admit(8, MS, |_| unreachable!(), || ()),
-            Admission::Foreign
+            probe.asked, 0,
+            "asked about a controller that is not silent"
         );
         p.release();
-        assert_eq!(p.admit(8, 2 * MS, |_| true, || ()), Admission::Judge);
+        assert_eq!(p.admit(8, 2 * MS, &mut probe, || ()), Admission::Judge);
     }
 
     #[test]
-    fn a_gone_controller_is_noticed_once_it_is_silent() {
+    fn a_gone_controller_is_noticed_once_it_is_silent_and_the_answer_came() {
         let mut p = Pairing::new(3 * MS);
+        let mut probe = Fake::default();
         p.pair(1, 0);
-        // Not silent yet: not even asked.
+        assert_eq!(p.admit(2, 3 * MS, &mut probe, || ()), Admission::Foreign);
+        assert_eq!(probe.asked, 0, "not silent yet");
         assert_eq!(
-            p.admit(2, 3 * MS, |_| unreachable!(), || ()),
+            p.admit(2, 3 * MS + 1, &mut probe, || ()),
             Admission::Foreign
         );
-        assert_eq!(
-            p.admit(2, 3 * MS + 1, |_| false, || ()),
-            Admission::JudgeAfterUnpairing
-        );
+        assert_eq!(probe.asked, 1);
+        assert_eq!(p.poll(&probe), Answer::None, "no answer yet");
+        assert_eq!(p.paired(), Some(1));
+        probe.answered = true;
+        assert_eq!(p.poll(&probe), Answer::Gone);
         assert_eq!(p.paired(), None);
+        assert_eq!(p.admit(2, 4 * MS, &mut probe, || ()), Admission::Judge);
     }
 
     /// Issue 19, item 9: a foreign publisher at 1 kHz beside a silent but
-    /// living controller made the plant read the node list once a period.
+    /// living controller made the plant read the node list once a period,
+    /// on its own thread. Now it asks at most once per interval, and only
+    /// asks: the read is the probe's.
     #[test]
-    fn a_foreign_flood_reads_the_node_list_at_most_once_per_interval() {
+    fn a_foreign_flood_asks_at_most_once_per_interval() {
         let mut p = Pairing::new(3 * MS);
+        let mut probe = Fake {
+            alive: true,
+            ..Fake::default()
+        };
         p.pair(1, 0);
-        let mut reads = 0;
-        let second = 1_000 * MS;
+        let mut asked = 0;
         for k in 0..1_000 {
             let now = 10 * MS + k * MS; // 1 kHz for one second
-            let got = p.admit(2, now, |_| true, || reads += 1);
-            assert_eq!(got, Admission::Foreign);
+            assert_eq!(
+                p.admit(2, now, &mut probe, || asked += 1),
+                Admission::Foreign
+            );
+            probe.answered = true; // answered within the period
+            assert_ne!(p.poll(&probe), Answer::Gone);
         }
-        assert_eq!(reads, second / LIVENESS_CHECK_INTERVAL_NS);
+        assert_eq!(asked, 1_000 * MS / LIVENESS_CHECK_INTERVAL_NS);
+        assert_eq!(p.paired(), Some(1));
         // The paired controller speaks again: never silent, never asked.
+        let before = probe.asked;
+        assert_eq!(p.admit(1, 2_000 * MS, &mut probe, || ()), Admission::Judge);
         assert_eq!(
-            p.admit(1, 2_000 * MS, |_| unreachable!(), || ()),
-            Admission::Judge
-        );
-        assert_eq!(
-            p.admit(2, 2_000 * MS + 1, |_| unreachable!(), || ()),
+            p.admit(2, 2_000 * MS + 1, &mut probe, || ()),
             Admission::Foreign
         );
+        assert_eq!(probe.asked, before);
     }
 }
