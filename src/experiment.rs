@@ -118,12 +118,8 @@ impl Config {
     /// fault in its first cycle (e.g. `plant.initial_position_m = 0.8466`,
     /// where `|det [J; P]|` is 0.0146 against the default guard 0.02).
     fn check_start_against_guard(&self) -> Result<(), ConfigError> {
-        let q0 = sim::initial_configuration_off_wall(
-            &self.robot,
-            self.plant.initial_position_m,
-            self.plant.initial_gap_m,
-        )
-        .expect("validated: the start is reachable");
+        let q0 = sim::start_configuration(&self.plant, &self.robot)
+            .expect("validated: the start is reachable");
         let frame = TaskFrame::<2, 1, 1>::new(&self.robot, &q0, &Vector2::zeros());
         let det = frame.map_or(0.0, |f| determinant(&f.jq).abs());
         let guard = self.controller.min_jacobian_det;

@@ -83,7 +83,8 @@ pub fn closed_loop_step(
 /// Runs `config` in one process for `config.run.duration_s` and summarises
 /// the errors over `[window_from_s, duration]`. `preset` only labels the
 /// summary. With `record`, every sample is kept (the vector is allocated once,
-/// before the loop).
+/// before the loop). A run with the contact phases on that never made contact
+/// fails at its end ([`ControlFault::NoContactMade`]).
 pub fn simulate(
     config: &Config,
     preset: &str,
@@ -130,5 +131,7 @@ pub fn simulate_observed(
             nn_weight_norm: law.nn_weight_norm(),
         });
     }
+    // With the contact phases on, a run that never made contact fails.
+    law.check_contact_made()?;
     Ok(tracker.finish(preset, &config.run, cycles, &law))
 }

@@ -184,6 +184,17 @@ pub enum ControlFault {
         /// Time of the sample in s.
         t_s: f64,
     },
+    /// The run ended, with the contact phases on, without ever making
+    /// contact: the law never ran, and the force was never tracked.
+    #[error("no contact made: the run ended (last sample at t = {t_s} s) before the filtered pressing force (lambda with the sign of lambda_d, docs/CONTRACT.md \"Units, clocks and signs\") reached controller.contact.contact_force_n = {contact_force_n} N; its largest was {pressing_peak_n:.3} N")]
+    NoContactMade {
+        /// Time of the last sample, s.
+        t_s: f64,
+        /// The largest filtered pressing force seen, N.
+        pressing_peak_n: f64,
+        /// The threshold it had to reach, N.
+        contact_force_n: f64,
+    },
     /// The configuration is close to a singularity of `[J; P]`.
     #[error("|det [J; P]| = {:.4} is below the guard of {limit} at t = {t_s} s: too close to a singular configuration", det.abs())]
     NearSingular {
@@ -267,6 +278,21 @@ where
     /// The contact phases, if the law has them.
     pub fn phases(&self) -> Option<&Phases<N, M>> {
         self.phases.as_ref()
+    }
+
+    /// What the end of a run says about the contact: with the phases on, a
+    /// run that never made contact ends with [`ControlFault::NoContactMade`]
+    /// (the simulation's and the controller daemon's end-of-run error).
+    pub fn check_contact_made(&self) -> Result<(), ControlFault> {
+        let Some(p) = self.phases.as_ref() else {
+            return Ok(());
+        };
+        p.check_contact_made()
+            .map_err(|(t_s, pressing_peak_n)| ControlFault::NoContactMade {
+                t_s,
+                pressing_peak_n,
+                contact_force_n: p.contact_force_n(),
+            })
     }
 
     /// The change of phase of the last sample, once (for the log).
@@ -528,7 +554,7 @@ where
                 travel_m,
                 t_s: meas.t_s,
             })?;
-        let speed = phases.approach_velocity(&desired.lambda_d);
+        let velocity = phases.approach_velocity(&desired.lambda_d);
         let u = approach_torque(
             &self.nominal,
             frame,
@@ -536,7 +562,7 @@ where
             &meas.dq,
             desired,
             &set_point,
-            speed,
+            &velocity,
             self.gains.lambda1,
         );
         if u.iter().any(|x| !x.is_finite()) {

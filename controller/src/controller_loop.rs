@@ -362,6 +362,13 @@ impl<C: Clock> ControllerLoop<C> {
     ) -> (ControllerReport, Result<(), ControllerError>) {
         self.command_safe();
         self.log_window(true);
+        // With the contact phases on, a run that never made contact fails.
+        let result = result.and_then(|()| {
+            self.law.check_contact_made().map_err(|e| {
+                tracing::error!(error = %e, "no contact made: the run ends with an error");
+                ControllerError::from(e)
+            })
+        });
         let report = ControllerReport {
             timing: self.whole.summary(),
             counters: self.counters,

@@ -4,10 +4,10 @@
 //! wall and runs its law from the first sample.
 //!
 //! ```text
-//!             force >= contact_force_n                 transfer_s over
+//!        pressing force >= contact_force_n             transfer_s over
 //!  APPROACH ───────────────────────────▶ TRANSFER ─────────────────────▶ CONTACT
 //!     ▲                                     │                               │
-//!     │    force < loss_force_n for loss_time_s (on_loss = "approach")     │
+//!     │ pressing force < loss_force_n for loss_time_s (on_loss = "approach") │
 //!     └─────────────────────────────────────┴───────────────────────────────┘
 //!                                  (on_loss = "safe": RELEASED, the safe torque to the end)
 //! ```
@@ -15,21 +15,33 @@
 //! The force the phases look at is the one the law uses: low-passed when
 //! `[controller.filters] force_cutoff_hz` is set.
 //!
+//! **Which way is pressing.** `lambda` is the x component of the wall's
+//! force on the end effector (docs/CONTRACT.md "Units, clocks and signs"),
+//! so the side of the wall being pressed follows from the sign of the
+//! commanded force: `sigma = sign(lambda_d)`, +1 for `lambda_d > 0` (the
+//! paper's +10 N: a wall that pushes along +x, pressed by moving towards
+//! -x), -1 for `lambda_d < 0` (a wall that pushes along -x, pressed by
+//! moving towards +x). The *pressing force* is `sigma lambda`, and every
+//! threshold below is on it. `sigma` is taken while a contact force is
+//! commanded (`|lambda_d| >= contact_force_n`) and kept while none is
+//! (a force profile at 0 N), +1 before the first.
+//!
 //! **Approach** (not in the paper): a task-space PD with the nominal model,
 //! `r = [r_f; r_p]`, gains from `Lambda1` (`k_p = lambda1^2`,
 //! `k_v = 2 lambda1`, critically damped):
 //!
 //! ```text
-//! r_f*   -= v_a T             (only while lambda_d >= contact_force_n: otherwise it holds)
-//! a_f     = -k_v (r_f' + v_a) - k_p (r_f - r_f*)
+//! r_f*'   = -sigma v_a        (only while |lambda_d| >= contact_force_n: otherwise 0, it holds)
+//! r_f*   += T r_f*'
+//! a_f     = -k_v (r_f' - r_f*') - k_p (r_f - r_f*)
 //! a_p     = r_pd'' - k_v (r_p' - r_pd') - k_p (r_p - r_pd)
 //! u       = M^ (Q a + Q' r') + C^ q' + g^          (q'' = Q r'' + Q' r', eq. 11 differentiated)
 //! ```
 //!
-//! The moving set-point `r_f*` walks into the wall at `v_a`, so once the
-//! wall stops the end effector the push grows at about `k_p m v_a` per
-//! second, whatever the wall's stiffness, until the force passes the
-//! threshold.
+//! The moving set-point `r_f*` walks into the wall at `v_a` (towards -x
+//! for `sigma = +1`, +x for `sigma = -1`), so once the wall stops the end
+//! effector the push grows at about `k_p m v_a` per second, whatever the
+//! wall's stiffness, until the pressing force passes the threshold.
 //!
 //! **Transfer** (bumpless): at the switch the law starts afresh (its
 //! integrators and reference; the NN keeps its weights), its force command
@@ -94,11 +106,13 @@ pub enum OnContactLoss {
 pub struct PhaseSettings {
     /// Approach speed along the wall normal, m/s.
     pub approach_speed_m_s: f64,
-    /// Filtered force that ends the approach, N.
+    /// Filtered pressing force (`sigma lambda`, the module's doc) that ends
+    /// the approach, N; also the smallest `|lambda_d|` that counts as a
+    /// contact force commanded.
     pub contact_force_n: f64,
     /// Samples of the bumpless transfer (0: the law takes over at once).
     pub transfer_samples: u32,
-    /// Contact is lost when the filtered force stays below this ...
+    /// Contact is lost when the filtered pressing force stays below this ...
     pub loss_force_n: f64,
     /// ... for this many samples.
     pub loss_samples: u32,
@@ -118,7 +132,7 @@ pub struct PhaseChange {
     pub to: Phase,
     /// Time of the sample, s.
     pub t_s: f64,
-    /// The (filtered) force that caused it, N.
+    /// The (filtered) force `lambda` that caused it, N, with its sign.
     pub force_n: f64,
 }
 
@@ -127,6 +141,8 @@ pub struct PhaseChange {
 pub struct Phases<const N: usize, const M: usize> {
     settings: PhaseSettings,
     phase: Option<Phase>,
+    /// `sigma` of the module's doc, per constraint: +1 or -1.
+    direction: SVector<f64, M>,
     set_point: SVector<f64, M>,
     travelled_m: f64,
     transfer_done: u32,
@@ -137,6 +153,10 @@ pub struct Phases<const N: usize, const M: usize> {
     contacts_made: u32,
     contacts_lost: u32,
     change: Option<PhaseChange>,
+    /// Time of the last sample decided, s.
+    last_t_s: f64,
+    /// Largest filtered pressing force seen (smallest component), N.
+    pressing_peak_n: f64,
 }
 
 /// What the phases decide for one sample, before the torque is computed.
@@ -159,6 +179,7 @@ impl<const N: usize, const M: usize> Phases<N, M> {
         Self {
             settings,
             phase: None,
+            direction: SVector::repeat(1.0),
             set_point: SVector::zeros(),
             travelled_m: 0.0,
             transfer_done: 0,
@@ -169,6 +190,8 @@ impl<const N: usize, const M: usize> Phases<N, M> {
             contacts_made: 0,
             contacts_lost: 0,
             change: None,
+            last_t_s: 0.0,
+            pressing_peak_n: f64::NEG_INFINITY,
         }
     }
 
@@ -185,6 +208,50 @@ impl<const N: usize, const M: usize> Phases<N, M> {
     /// Contacts lost so far.
     pub fn contacts_lost(&self) -> u32 {
         self.contacts_lost
+    }
+
+    /// `sigma` of the module's doc (of the first constraint): +1 while the
+    /// wall pressed pushes along +x (`lambda_d > 0`), -1 along -x.
+    pub fn direction(&self) -> f64 {
+        self.direction[0]
+    }
+
+    /// The pressing force that ends an approach, N (`contact_force_n`).
+    pub fn contact_force_n(&self) -> f64 {
+        self.settings.contact_force_n
+    }
+
+    /// Time of the last sample decided, s (0 before the first).
+    pub fn last_t_s(&self) -> f64 {
+        self.last_t_s
+    }
+
+    /// The largest filtered pressing force `sigma lambda` seen so far, N
+    /// (of the constraint that pressed least; -inf before the first sample).
+    pub fn pressing_peak_n(&self) -> f64 {
+        self.pressing_peak_n
+    }
+
+    /// `sigma` follows the sign of each component of `lambda_d` commanded
+    /// as a contact force (`|lambda_d| >= contact_force_n`) and holds
+    /// otherwise.
+    fn follow_command(&mut self, lambda_d: &SVector<f64, M>) {
+        let c = self.settings.contact_force_n;
+        for (d, l) in self.direction.iter_mut().zip(lambda_d.iter()) {
+            if l.abs() >= c {
+                *d = if *l < 0.0 { -1.0 } else { 1.0 };
+            }
+        }
+    }
+
+    /// Whether a contact force is commanded on every constraint: the
+    /// pressing component `sigma lambda_d >= contact_force_n`.
+    fn commanded(&self, lambda_d: &SVector<f64, M>) -> bool {
+        let c = self.settings.contact_force_n;
+        self.direction
+            .iter()
+            .zip(lambda_d.iter())
+            .all(|(d, l)| d * l >= c)
     }
 
     /// The change of phase of the last sample, taken (so each is reported once).
@@ -226,10 +293,12 @@ impl<const N: usize, const M: usize> Phases<N, M> {
     }
 
     /// The phase of this sample from the (filtered) force: the switches
-    /// of the module's diagram. `r_f` is the constraint value at the state,
-    /// `lambda_d` the force commanded: an approach ends only while a
-    /// contact force is commanded (with 0 N commanded the robot holds off
-    /// the wall, and touching it is no reason to start the law).
+    /// of the module's diagram, on the pressing force `sigma lambda`.
+    /// `r_f` is the constraint value at the state, `lambda_d` the force
+    /// commanded, whose sign says which way is pressing: an approach ends
+    /// only while a contact force is commanded (with 0 N commanded the
+    /// robot holds off the wall, and touching it is no reason to start the
+    /// law).
     pub fn decide(
         &mut self,
         t_s: f64,
@@ -238,8 +307,12 @@ impl<const N: usize, const M: usize> Phases<N, M> {
         lambda_d: &SVector<f64, M>,
     ) -> Decision {
         let s = self.settings;
-        let touching = force.iter().all(|f| *f >= s.contact_force_n);
-        let commanded = lambda_d.iter().all(|f| *f >= s.contact_force_n);
+        self.follow_command(lambda_d);
+        self.last_t_s = t_s;
+        let pressing = self.direction.component_mul(force);
+        self.pressing_peak_n = self.pressing_peak_n.max(pressing.min());
+        let touching = pressing.iter().all(|f| *f >= s.contact_force_n);
+        let commanded = self.commanded(lambda_d);
         match self.phase {
             None if touching && commanded => {
                 // Started on the wall: the law from the first sample, as in
@@ -263,7 +336,7 @@ impl<const N: usize, const M: usize> Phases<N, M> {
             Some(Phase::Approach) => Decision::Approach,
             Some(Phase::Released) => Decision::Released,
             Some(p @ (Phase::Transfer | Phase::Contact)) => {
-                if force.iter().any(|f| *f < s.loss_force_n) {
+                if pressing.iter().any(|f| *f < s.loss_force_n) {
                     self.below_for += 1;
                 } else {
                     self.below_for = 0;
@@ -327,7 +400,8 @@ impl<const N: usize, const M: usize> Phases<N, M> {
         self.last_u = *u;
     }
 
-    /// Moves the approach set-point on by one sample when a contact force is
+    /// Moves the approach set-point on by one sample, towards the side
+    /// `sigma` presses (`r_f* -= sigma v_a T`), when a contact force is
     /// commanded; `Err` with the travel when it went past `max_travel_m`.
     pub fn advance_set_point(
         &mut self,
@@ -335,9 +409,11 @@ impl<const N: usize, const M: usize> Phases<N, M> {
         lambda_d: &SVector<f64, M>,
     ) -> Result<SVector<f64, M>, f64> {
         let s = self.settings;
-        if lambda_d.iter().all(|f| *f >= s.contact_force_n) {
+        if self.commanded(lambda_d) {
             let step = s.approach_speed_m_s * period_s;
-            self.set_point.add_scalar_mut(-step);
+            for (x, d) in self.set_point.iter_mut().zip(self.direction.iter()) {
+                *x += -d * step;
+            }
             self.travelled_m += step;
             if self.travelled_m > s.max_travel_m {
                 return Err(self.travelled_m);
@@ -346,20 +422,32 @@ impl<const N: usize, const M: usize> Phases<N, M> {
         Ok(self.set_point)
     }
 
-    /// The set-point's speed toward the wall this sample, m/s.
-    pub fn approach_velocity(&self, lambda_d: &SVector<f64, M>) -> f64 {
-        let s = self.settings;
-        if lambda_d.iter().all(|f| *f >= s.contact_force_n) {
-            s.approach_speed_m_s
+    /// The set-point's velocity `r_f*'` this sample, m/s: `-sigma v_a`
+    /// while a contact force is commanded, 0 (it holds) otherwise.
+    pub fn approach_velocity(&self, lambda_d: &SVector<f64, M>) -> SVector<f64, M> {
+        if self.commanded(lambda_d) {
+            self.direction * -self.settings.approach_speed_m_s
         } else {
-            0.0
+            SVector::zeros()
+        }
+    }
+
+    /// Whether the run may end as it is: `Err` with the time of the last
+    /// sample and the largest pressing force seen when no contact was ever
+    /// made (the phases are on and the law never ran).
+    pub fn check_contact_made(&self) -> Result<(), (f64, f64)> {
+        if self.contacts_made == 0 {
+            Err((self.last_t_s, self.pressing_peak_n))
+        } else {
+            Ok(())
         }
     }
 }
 
 /// The approach torque of the module's doc: a critically damped task-space
-/// PD on `[r_f; r_p]` through the nominal model (not in the paper).
-/// Real-time safe.
+/// PD on `[r_f; r_p]` through the nominal model (not in the paper), the
+/// set-point `set_point` moving at `set_point_velocity` along `r_f`
+/// (`q'' = Q r'' + Q' r'`, eq. 11 differentiated). Real-time safe.
 #[allow(clippy::too_many_arguments)]
 pub fn approach_torque<D: RobotDynamics<N>, const N: usize, const M: usize, const P: usize>(
     nominal: &D,
@@ -368,14 +456,14 @@ pub fn approach_torque<D: RobotDynamics<N>, const N: usize, const M: usize, cons
     dq: &SVector<f64, N>,
     desired: &Desired<P, M>,
     set_point: &SVector<f64, M>,
-    speed_m_s: f64,
+    set_point_velocity: &SVector<f64, M>,
     lambda1: f64,
 ) -> SVector<f64, N> {
     let (k_p, k_v) = (lambda1 * lambda1, 2.0 * lambda1);
     let dr = frame.jq * dq;
     let mut a = SVector::<f64, N>::zeros();
     for i in 0..M {
-        a[i] = -k_v * (dr[i] + speed_m_s) - k_p * (frame.r_f[i] - set_point[i]);
+        a[i] = -k_v * (dr[i] - set_point_velocity[i]) - k_p * (frame.r_f[i] - set_point[i]);
     }
     for i in 0..P {
         a[M + i] = desired.ddr_pd[i]
@@ -541,10 +629,10 @@ mod tests {
         p.decide(0.0, &f(0.0), &f(0.005), &f(10.0));
         let sp = p.advance_set_point(0.001, &f(0.0)).unwrap();
         assert_eq!(sp[0], 0.005, "no force commanded: it holds");
-        assert_eq!(p.approach_velocity(&f(0.0)), 0.0);
+        assert_eq!(p.approach_velocity(&f(0.0))[0], 0.0);
         let sp = p.advance_set_point(0.001, &f(10.0)).unwrap();
         assert!((sp[0] - (0.005 - 1e-5)).abs() < 1e-15);
-        assert_eq!(p.approach_velocity(&f(10.0)), 0.01);
+        assert_eq!(p.approach_velocity(&f(10.0))[0], -0.01, "towards -x");
         let mut last = Ok(sp);
         for _ in 0..6000 {
             last = p.advance_set_point(0.001, &f(10.0));
@@ -556,5 +644,82 @@ mod tests {
             last.is_err(),
             "no wall within max_travel_m: the approach gives up"
         );
+    }
+
+    #[test]
+    fn a_negative_force_command_approaches_towards_plus_x_and_presses_with_negative_forces() {
+        // A wall that pushes along -x (lambda <= 0), 5 mm beyond the end
+        // effector (r_f = -0.005), commanded -10 N.
+        let mut p = Phases::<2, 1>::new(settings());
+        assert_eq!(
+            p.decide(0.0, &f(0.0), &f(-0.005), &f(-10.0)),
+            Decision::Approach
+        );
+        assert_eq!(p.direction(), -1.0);
+        let sp = p.advance_set_point(0.001, &f(-10.0)).unwrap();
+        assert!(
+            (sp[0] - (-0.005 + 1e-5)).abs() < 1e-15,
+            "towards +x: {}",
+            sp[0]
+        );
+        assert_eq!(p.approach_velocity(&f(-10.0))[0], 0.01);
+        // A positive force is no contact with this wall; -1 N is.
+        assert_eq!(
+            p.decide(0.001, &f(5.0), &f(0.0), &f(-10.0)),
+            Decision::Approach
+        );
+        assert_eq!(
+            p.decide(0.002, &f(-0.99), &f(0.0), &f(-10.0)),
+            Decision::Approach
+        );
+        assert_eq!(
+            p.decide(0.003, &f(-1.0), &f(0.0), &f(-10.0)),
+            Decision::Law { restart: true }
+        );
+        assert_eq!(p.contacts_made(), 1);
+        assert_eq!(p.pressing_peak_n(), 1.0);
+        // Held while it presses (-5 N), lost when the force goes the other
+        // way or below the loss threshold for the loss time.
+        for k in 0..10 {
+            assert!(matches!(
+                p.decide(0.004 + k as f64 * 1e-3, &f(-5.0), &f(0.0), &f(-10.0)),
+                Decision::Law { .. }
+            ));
+        }
+        for k in 0..3 {
+            p.decide(0.02 + k as f64 * 1e-3, &f(-0.1), &f(0.0), &f(-10.0));
+        }
+        assert_eq!(p.phase(), Phase::Approach);
+        assert_eq!(p.contacts_lost(), 1);
+    }
+
+    #[test]
+    fn the_side_pressed_is_kept_while_no_force_is_commanded() {
+        let mut p = Phases::<2, 1>::new(settings());
+        p.decide(0.0, &f(-5.0), &f(0.0), &f(-10.0));
+        assert_eq!(p.phase(), Phase::Contact, "started on the wall, pressing");
+        // 0 N commanded: still the -x side; the force going to 0 loses the
+        // contact (it is not lost at once for being negative).
+        for k in 1..3 {
+            p.decide(k as f64, &f(-3.0), &f(0.0), &f(0.0));
+        }
+        assert_eq!(p.phase(), Phase::Contact);
+        assert_eq!(p.direction(), -1.0);
+        for k in 3..6 {
+            p.decide(k as f64, &f(0.0), &f(0.0), &f(0.0));
+        }
+        assert_eq!(p.phase(), Phase::Approach);
+        assert_eq!(p.approach_velocity(&f(0.0))[0], 0.0, "it holds");
+    }
+
+    #[test]
+    fn a_run_that_never_made_contact_is_refused_at_its_end() {
+        let mut p = Phases::<2, 1>::new(settings());
+        for k in 0..5 {
+            p.decide(k as f64 * 1e-3, &f(0.3), &f(0.004), &f(10.0));
+        }
+        assert_eq!(p.check_contact_made(), Err((4.0 * 1e-3, 0.3)));
+        p.decide(0.005, &f(1.5), &f(0.0), &f(10.0));
+        assert_eq!(p.check_contact_made(), Ok(()));
     }
 }

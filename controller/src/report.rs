@@ -44,7 +44,7 @@ pub fn summary_table(s: &Summary) -> String {
         ),
         ("nn weight norm", format!("{:.4}", s.nn_weight_norm)),
         ("nn frozen", s.nn_frozen.to_string()),
-        ("force peak", format!("{:.4e} N", s.force_peak_n)),
+        ("force peak |lambda|", format!("{:.4e} N", s.force_peak_n)),
         (
             "contacts made / lost",
             format!("{} / {}", s.contacts_made, s.contacts_lost),
@@ -62,6 +62,9 @@ pub fn run_table(v: &serde_json::Value) -> String {
     let mut out = String::new();
     if let Ok(summary) = serde_json::from_value::<Summary>(v.clone()) {
         out.push_str(&summary_table(&summary));
+    }
+    if let Some(serde_json::Value::String(e)) = v.get("error") {
+        let _ = writeln!(out, "{:<22} {e}", "error");
     }
     for key in [
         "mode",

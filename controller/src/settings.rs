@@ -145,14 +145,19 @@ pub struct FilterConfig {
 pub struct ContactConfig {
     /// Run the phases. Default false.
     pub phases: bool,
-    /// Approach speed along the wall normal, m/s. Default 0.01. Range (0, 0.5].
+    /// Approach speed along the wall normal, m/s, towards -x for
+    /// `lambda_d > 0` and +x for `lambda_d < 0` (`crate::phases`). Default
+    /// 0.01. Range (0, 0.5].
     pub approach_speed_m_s: f64,
-    /// Filtered force that ends the approach, N. Default 1. Range > 0.
+    /// Filtered pressing force that ends the approach, N: `lambda` with the
+    /// sign of `lambda_d` (docs/CONTRACT.md "Units, clocks and signs"); also
+    /// the smallest `|lambda_d|` that counts as a contact force commanded.
+    /// Default 1. Range > 0.
     pub contact_force_n: f64,
     /// Bumpless transfer time, s (0 = none). Default 0.1. Range [0, 10].
     pub transfer_s: f64,
-    /// Contact is lost when the filtered force stays below this, N ...
-    /// Default 0.5. Range [0, contact_force_n).
+    /// Contact is lost when the filtered pressing force stays below this,
+    /// N ... Default 0.5. Range [0, contact_force_n).
     pub loss_force_n: f64,
     /// ... for this long, s. Default 0.02. Range (0, 10].
     pub loss_time_s: f64,
@@ -161,7 +166,8 @@ pub struct ContactConfig {
     pub on_loss: OnContactLoss,
     /// An approach whose set-point travels this far without contact stops
     /// the controller (no wall where one was expected), m. Default 0.05.
-    /// Range (0, 1].
+    /// Range (0, 1]. (A run that ends without ever making contact fails
+    /// too, at its end.)
     pub max_travel_m: f64,
 }
 

@@ -144,7 +144,9 @@ pub struct Summary {
     pub nn_weight_norm: f64,
     /// Whether the NN froze (non-finite weights or norm bound).
     pub nn_frozen: bool,
-    /// Largest measured contact force over the whole run in N.
+    /// Largest magnitude `|lambda|` of the measured contact force over the
+    /// whole run in N (the force's sign is the wall's side,
+    /// docs/CONTRACT.md "Units, clocks and signs").
     #[serde(default)]
     pub force_peak_n: f64,
     /// Contacts made (`controller.contact.phases`; 1 without the phases).
@@ -173,7 +175,7 @@ impl WindowStats {
     /// (the constraint drift counts always).
     pub fn add(&mut self, sample: &Sample, r_f: f64, in_window: bool) {
         self.drift_max = self.drift_max.max(r_f.abs());
-        self.force_peak = self.force_peak.max(sample.lambda);
+        self.force_peak = self.force_peak.max(sample.lambda.abs());
         if in_window {
             self.count += 1;
             self.e_p_sq += sample.e_p * sample.e_p;

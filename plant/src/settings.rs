@@ -96,7 +96,8 @@ pub struct PlantConfig {
     /// Must be reachable on the wall.
     pub initial_position_m: f64,
     /// Start this far off the wall, m, on its free side (only with a
-    /// compliant wall). Default 0. Range [0, 0.1].
+    /// compliant wall; +x of it for `plant.contact.side = "near"`, -x for
+    /// `"far"`). Default 0. Range [0, 0.1].
     pub initial_gap_m: f64,
     /// The wall model (`[plant.contact]`): rigid (default) or compliant.
     pub contact: ContactConfig,
@@ -196,12 +197,7 @@ impl PlantConfig {
                 "must be in [0, 0.1]"
             },
         )?;
-        let reachable = crate::sim::initial_configuration_off_wall(
-            robot,
-            self.initial_position_m,
-            self.initial_gap_m,
-        )
-        .is_some();
+        let reachable = crate::sim::start_configuration(self, robot).is_some();
         check(
             "plant.initial_position_m",
             self.initial_position_m,

@@ -2,15 +2,23 @@
 //! unilateral spring-damper that pushes the end effector out of the wall
 //! and never pulls it in.
 //!
-//! With the penetration `d = wall_x - x >= 0` (the robot works on the +x
-//! side of the wall, which pushes along +x, docs/CONTRACT.md "Units, clocks
-//! and signs") and its rate `d' = -x'`:
+//! The wall's material is on one side of `x = wall_x` (`side`): on the
+//! base side (`near`, the default: the robot works at `x >= wall_x` and
+//! presses towards -x) or beyond it (`far`: the robot works at
+//! `x <= wall_x` and presses towards +x). With `s` the x direction of the
+//! wall's push on the end effector (+1 near, -1 far), the penetration
+//! `d = -s (x - wall_x) = -s Phi` and its rate `d' = -s x'`:
 //!
 //! ```text
 //! Kelvin-Voigt:   F = k d + c d'                      (d > 0)
 //! Hunt-Crossley:  F = k d^n + lambda d^n d'           (d > 0)
 //! F = max(F, 0),  F = 0 for d <= 0
+//! contact force (the sensor's lambda) = s F
 //! ```
+//!
+//! `F >= 0` is the size of the push; the force reported is its x component
+//! `s F`, the sign of docs/CONTRACT.md "Units, clocks and signs": `>= 0` on
+//! the near side, `<= 0` on the far side.
 //!
 //! Hunt-Crossley's `lambda` follows from a coefficient of restitution `e`
 //! at an impact speed `v_in`: `lambda = 3 (1 - e) k / (2 v_in)` (Hunt &
@@ -44,12 +52,54 @@ pub enum Damping {
     KelvinVoigt,
 }
 
+/// Which side of `x = wall_x` the compliant wall's material is on, and so
+/// which way it pushes (docs/CONTRACT.md "Units, clocks and signs").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallSide {
+    /// On the base side (`x < wall_x`): the robot works at `x >= wall_x`,
+    /// presses towards -x, and the wall pushes along +x (`lambda >= 0`,
+    /// `trajectory.force_n > 0`). The default.
+    #[default]
+    Near,
+    /// Beyond `wall_x` (`x > wall_x`): the robot works at `x <= wall_x`,
+    /// presses towards +x, and the wall pushes along -x (`lambda <= 0`,
+    /// `trajectory.force_n < 0`).
+    Far,
+}
+
+impl WallSide {
+    /// The x direction of the wall's push on the end effector, `s`: +1 on
+    /// the near side, -1 on the far side. The free side (where the robot
+    /// starts off the wall) is at `x = wall_x + s gap`.
+    #[inline]
+    pub fn push_direction(self) -> f64 {
+        match self {
+            WallSide::Near => 1.0,
+            WallSide::Far => -1.0,
+        }
+    }
+}
+
+impl std::fmt::Display for WallSide {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            WallSide::Near => "\"near\"",
+            WallSide::Far => "\"far\"",
+        })
+    }
+}
+
 /// `[plant.contact]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactConfig {
     /// `rigid` (default) or `compliant`.
     pub model: ContactModel,
+    /// Compliant wall: where its material is, `near` (the base side, the
+    /// wall pushes along +x; default) or `far` (beyond `wall_x`, it pushes
+    /// along -x). Must be `near` with the rigid wall, which has no side.
+    pub side: WallSide,
     /// `k`, N/m (N/m^n for Hunt-Crossley). Default 1e5. Range [1e3, 1e7].
     pub stiffness_n_per_m: f64,
     /// `hunt-crossley` (default) or `kelvin-voigt`.
@@ -72,6 +122,7 @@ impl Default for ContactConfig {
     fn default() -> Self {
         Self {
             model: ContactModel::Rigid,
+            side: WallSide::Near,
             stiffness_n_per_m: 1e5,
             damping: Damping::HuntCrossley,
             exponent: 1.0,
@@ -86,6 +137,13 @@ impl Default for ContactConfig {
 impl ContactConfig {
     /// Checks the ranges of `[plant.contact]`.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        check(
+            "plant.contact.side",
+            self.side,
+            self.model == ContactModel::Compliant || self.side == WallSide::Near,
+            "must be \"near\" with the rigid wall (plant.contact.model = \"rigid\"), \
+             which is bilateral: its force has either sign",
+        )?;
         check(
             "plant.contact.stiffness_n_per_m",
             self.stiffness_n_per_m,
