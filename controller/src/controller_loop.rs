@@ -362,8 +362,14 @@ impl<C: Clock> ControllerLoop<C> {
     ) -> (ControllerReport, Result<(), ControllerError>) {
         self.command_safe();
         self.log_window(true);
-        // With the contact phases on, a run that never made contact fails.
+        // With the contact phases on, a run that completed its cycles
+        // without ever making contact fails (one stopped early by a signal
+        // is a clean stop, whatever it reached).
+        let completed = self.counters.cycles >= self.settings.cycles;
         let result = result.and_then(|()| {
+            if !completed {
+                return Ok(());
+            }
             self.law.check_contact_made().map_err(|e| {
                 tracing::error!(error = %e, "no contact made: the run ends with an error");
                 ControllerError::from(e)
