@@ -116,13 +116,14 @@ pub struct PlantConfig {
     pub safe_torque: SafeTorque,
     /// `D` of the damping safe torque `-D q'`, N m s/rad. Default 2. Range >= 0.
     pub safe_damping_nm_s: f64,
-    /// Sample periods without a command before the watchdog applies the
-    /// safe torque; 0 turns it off. Default 3. Range [0, 100000].
+    /// Sample periods of wall time without an applied command before the
+    /// watchdog expires (the hold stage, then the safe torque); 0 turns it
+    /// off. Default 3. Range [0, 100000].
     pub watchdog_periods: u32,
     /// The hold stage: after the watchdog time without a command, the plant
-    /// keeps the last applied torque for up to this many sample periods
-    /// (flagged `TORQUE_HELD`, counted `held_cycles`) before the safe
-    /// torque; 0 goes to the safe torque at once. Default
+    /// keeps the last applied torque for up to this many sample periods of
+    /// wall time (flagged `TORQUE_HELD`, counted `held_cycles`) before the
+    /// safe torque; 0 goes to the safe torque at once. Default
     /// [`HOLD_LAST_PERIODS`].
     /// Range [0, 1000].
     pub hold_last_periods: u32,
