@@ -4,8 +4,11 @@
 //! examples/bridge_template.rs run as docs/BRIDGE.md says, and against
 //! examples/python_bridge.py, and fails, naming the
 //! failing check, against each of the bridge's deliberately broken modes
-//! (`--break no-watchdog`, `apply-nan`, `no-echo`) and against a service
-//! created with a setting below the contract's.
+//! (`--break no-watchdog`, `no-hold`, `apply-nan`, `no-echo`, `no-pairing`,
+//! `no-sequence-bound`), against the bridge with each controller's
+//! sequences counted on their own (the replay of issue 19, made by a
+//! shim around the bridge), and against a service created with a setting
+//! below the contract's.
 //!
 //! The assertions are on the check names and pass/fail of the `--json`
 //! report; the only timing judged is the checker's own. The tests that
@@ -28,8 +31,9 @@ use support::{exclusive, instance, python_ready, shared, u64_of, Proc, Scratch, 
 /// Safety net passed to the bridge, in s.
 const BRIDGE_SELF_TIMEOUT_S: &str = "600";
 
-/// Every check, in the order the report lists them.
-const CHECKS: [&str; 15] = [
+/// Every check, in the order the report lists them (and docs/CONTRACT.md
+/// numbers them).
+const CHECKS: [&str; 18] = [
     "services",
     "plant_node",
     "first_state",
@@ -39,10 +43,13 @@ const CHECKS: [&str; 15] = [
     "rejects_inf",
     "rejects_over_limit",
     "ignores_stale",
+    "sequence_bound",
     "ignores_wrong_magic",
     "ignores_wrong_version",
     "ignores_foreign_publisher",
+    "replay_after_controller_change",
     "watchdog",
+    "watchdog_under_foreign_traffic",
     "disabled_command",
     "controller_restart",
 ];
@@ -83,7 +90,7 @@ fn bridge(scratch: &Scratch, id: &str, extra: &[&str]) -> Proc {
 /// loaded machine (2 cores shared with other work) the plant side itself
 /// can be late: a test that expects a pass reruns the checker once, saying
 /// so, when only these failed.
-const TIMING_CHECKS: [&str; 2] = ["idle_clock", "watchdog"];
+const TIMING_CHECKS: [&str; 3] = ["idle_clock", "watchdog", "watchdog_under_foreign_traffic"];
 
 /// Runs `nncomp conform --instance id --json` to its end; its exit code,
 /// its report, and the process (for messages).
@@ -330,7 +337,134 @@ fn conform_fails_the_pairing_check_against_a_bridge_that_does_not_pair() {
     let detail = check(&report, "ignores_foreign_publisher")["detail"]
         .as_str()
         .unwrap_or_default();
+    // The foreign command carries the sequence the checker would send next,
+    // so only the pairing can make a plant ignore it.
     assert!(detail.contains("does not pair"), "{detail}");
+    assert!(detail.contains("the priming's + 1"), "{detail}");
+    // The foreign traffic during the checker's silence is applied too.
+    let detail = check(&report, "watchdog_under_foreign_traffic")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(
+        detail.contains("a foreign command was answered"),
+        "{detail}"
+    );
+}
+
+#[test]
+fn conform_fails_the_sequence_bound_check_against_a_bridge_without_it() {
+    let test = "conform_fails_the_sequence_bound_check_against_a_bridge_without_it";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("nobound");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "no-sequence-bound"]);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
+    assert_fails(code, &report, "sequence_bound", &conform);
+    let detail = check(&report, "sequence_bound")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(
+        detail.contains("answered: last_command_sequence became"),
+        "{detail}"
+    );
+    assert!(detail.contains("check 2a"), "{detail}");
+    // The checker numbers its next commands above the far one, so the
+    // checks after it still run (those not judged on timing are asserted).
+    for name in [
+        "ignores_wrong_magic",
+        "ignores_foreign_publisher",
+        "replay_after_controller_change",
+        "disabled_command",
+        "controller_restart",
+    ] {
+        assert_eq!(check(&report, name)["passed"], true, "{}", lines(&report));
+    }
+}
+
+/// Without a hold stage the watchdog trips at the watchdog time: both
+/// watchdog checks fail, the one under foreign traffic because the trip
+/// comes before `watchdog + hold - 1` periods.
+#[test]
+fn conform_fails_the_watchdog_checks_against_a_bridge_without_a_hold_stage() {
+    let test = "conform_fails_the_watchdog_checks_against_a_bridge_without_a_hold_stage";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("nohold");
+    let scratch = Scratch::new(&id);
+    let _bridge = bridge(&scratch, &id, &["--break", "no-hold"]);
+    let (code, report, conform) = conform(&scratch, &id, &[]);
+    assert_fails(code, &report, "watchdog", &conform);
+    assert_fails(code, &report, "watchdog_under_foreign_traffic", &conform);
+    let detail = check(&report, "watchdog_under_foreign_traffic")["detail"]
+        .as_str()
+        .unwrap_or_default();
+    assert!(detail.contains("the hold stage ended early"), "{detail}");
+}
+
+/// The replay of issue 19, item 14: a plant that gives each controller its
+/// own sequence space (the staleness reference and last_command_sequence
+/// start again from 0 when another publisher's command is judged while
+/// unpaired) applies a signed-off controller's old command again. The
+/// Python bridge has no such mode; a shim run in its place reintroduces
+/// the old rule around its `Bridge.handle`.
+const PER_CONTROLLER_SEQUENCES: &str = r#"
+import importlib.util, sys
+path = sys.argv[1]
+spec = importlib.util.spec_from_file_location("python_bridge", path)
+pb = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(pb)
+for name in ("reference", "last_processed", "paired", "last_judged_publisher"):
+    assert name in pb.Bridge.__init__.__code__.co_names, f"the shim needs Bridge.{name}"
+handle = pb.Bridge.handle
+def per_controller(self, cmd, origin, now_ns):
+    if (self.paired is None and origin[0] != self.last_judged_publisher
+            and cmd.magic == pb.TORQUE_COMMAND_MAGIC
+            and cmd.layout_version == pb.LAYOUT_VERSION):
+        self.reference = 0
+        self.last_processed = 0
+    return handle(self, cmd, origin, now_ns)
+pb.Bridge.handle = per_controller
+sys.argv = sys.argv[1:]
+pb.main()
+"#;
+
+#[test]
+fn conform_fails_the_replay_check_against_a_bridge_with_per_controller_sequences() {
+    let test = "conform_fails_the_replay_check_against_a_bridge_with_per_controller_sequences";
+    if !python_ready(test) {
+        return;
+    }
+    let _one = exclusive();
+    let id = instance("replay");
+    let scratch = Scratch::new(&id);
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/python_bridge.py");
+    let mut command = Command::new("python3");
+    command
+        .args(["-c", PER_CONTROLLER_SEQUENCES])
+        .arg(script)
+        .args(["--instance", &id, "--timeout", BRIDGE_SELF_TIMEOUT_S]);
+    let mut bridge = Proc::start(&scratch, "python_bridge_shim", &mut command);
+    bridge.wait_for_log("that it is ready", |l| l.contains("python_bridge: ready"));
+    let (code, report, conform) = conform(&scratch, &id, &[]);
+    assert_fails(code, &report, "replay_after_controller_change", &conform);
+    let c = check(&report, "replay_after_controller_change");
+    let detail = c["detail"].as_str().unwrap_or_default();
+    // Both cases: after a command of B judged unpaired, and after B paired
+    // and signed off.
+    assert_eq!(c["figures"]["case1_passed"], false, "{detail}");
+    assert_eq!(c["figures"]["case2_passed"], false, "{detail}");
+    assert!(detail.contains("the replay of"), "{detail}");
+    // Everything else still holds: the replay check is what catches it.
+    for (name, passed) in verdicts(&report) {
+        if name != "replay_after_controller_change" && !TIMING_CHECKS.contains(&name.as_str()) {
+            assert!(passed, "{name} failed\n{}", lines(&report));
+        }
+    }
 }
 
 #[test]

@@ -30,10 +30,13 @@ mod answers;
 mod idle;
 mod pairing;
 mod refusals;
+mod replay;
 mod restart;
+mod sender;
 mod services;
 mod session;
 mod stats;
+mod traffic;
 mod watchdog;
 
 use std::collections::BTreeMap;
@@ -64,42 +67,109 @@ pub const REJECTS_INF: &str = "rejects_inf";
 pub const REJECTS_OVER_LIMIT: &str = "rejects_over_limit";
 /// Name of the check that stale commands are refused and not answered.
 pub const IGNORES_STALE: &str = "ignores_stale";
+/// Name of the check that a command more than `MAX_SEQUENCE_STEP` ahead is
+/// refused, not answered, and moves nothing (validation check 2a).
+pub const SEQUENCE_BOUND: &str = "sequence_bound";
 /// Name of the check that a command with a wrong magic is refused and not
 /// answered.
 pub const IGNORES_WRONG_MAGIC: &str = "ignores_wrong_magic";
 /// Name of the check that a command with a wrong layout version is refused
 /// and not answered.
 pub const IGNORES_WRONG_VERSION: &str = "ignores_wrong_version";
+/// Name of the check that a second publisher's command is ignored while the
+/// plant is paired with the checker (docs/CONTRACT.md, "Pairing").
+pub const IGNORES_FOREIGN_PUBLISHER: &str = "ignores_foreign_publisher";
+/// Name of the check that a signed-off controller's command, replayed after
+/// another controller's commands, is refused as stale.
+pub const REPLAY_AFTER_CONTROLLER_CHANGE: &str = "replay_after_controller_change";
 /// Name of the check of the watchdog: trip time, safe torque, clearing.
 pub const WATCHDOG: &str = "watchdog";
+/// Name of the check that a second publisher's traffic neither feeds the
+/// watchdog nor stretches its hold stage nor slows the tripped plant's
+/// clock.
+pub const WATCHDOG_UNDER_FOREIGN_TRAFFIC: &str = "watchdog_under_foreign_traffic";
 /// Name of the check that a disabled command is honoured and disarms the
 /// watchdog.
 pub const DISABLED_COMMAND: &str = "disabled_command";
 /// Name of the check that a restarted controller (new, higher sequence
 /// base, fresh ports) is accepted.
 pub const CONTROLLER_RESTART: &str = "controller_restart";
-/// Check: a second publisher's command is ignored while the plant is
-/// paired with the checker (docs/CONTRACT.md, "Pairing").
-pub const IGNORES_FOREIGN_PUBLISHER: &str = "ignores_foreign_publisher";
 
-/// Every check, in the order [`run`] runs them.
-pub const CHECKS: [&str; 15] = [
-    SERVICES,
-    PLANT_NODE,
-    FIRST_STATE,
-    IDLE_CLOCK,
-    ANSWERS,
-    REJECTS_NAN,
-    REJECTS_INF,
-    REJECTS_OVER_LIMIT,
-    IGNORES_STALE,
-    IGNORES_WRONG_MAGIC,
-    IGNORES_WRONG_VERSION,
-    IGNORES_FOREIGN_PUBLISHER,
-    WATCHDOG,
-    DISABLED_COMMAND,
-    CONTROLLER_RESTART,
+/// How a check runs.
+#[derive(Clone, Copy)]
+enum Runner {
+    /// From the probe node, before the controller's ports open.
+    Probe,
+    /// With the controller's ports.
+    Session(fn(&mut Session) -> CheckResult),
+}
+
+/// Every check with its function, in the order [`run`] runs them and the
+/// report lists them; docs/CONTRACT.md ("Checking a bridge") numbers them
+/// in this order from 1. The two probe checks come first, then
+/// [`FIRST_STATE`], without which nothing else runs.
+const TABLE: [(&str, Runner); 18] = [
+    (SERVICES, Runner::Probe),
+    (PLANT_NODE, Runner::Probe),
+    (FIRST_STATE, Runner::Session(|s| s.first_state())),
+    (IDLE_CLOCK, Runner::Session(idle::check)),
+    (ANSWERS, Runner::Session(answers::check)),
+    (
+        REJECTS_NAN,
+        Runner::Session(|s| refusals::check_value(s, refusals::ValueFault::Nan)),
+    ),
+    (
+        REJECTS_INF,
+        Runner::Session(|s| refusals::check_value(s, refusals::ValueFault::Inf)),
+    ),
+    (
+        REJECTS_OVER_LIMIT,
+        Runner::Session(|s| refusals::check_value(s, refusals::ValueFault::OverLimit)),
+    ),
+    (
+        IGNORES_STALE,
+        Runner::Session(|s| refusals::check_ignored(s, refusals::Ignored::Stale)),
+    ),
+    (
+        SEQUENCE_BOUND,
+        Runner::Session(refusals::check_sequence_bound),
+    ),
+    (
+        IGNORES_WRONG_MAGIC,
+        Runner::Session(|s| refusals::check_ignored(s, refusals::Ignored::WrongMagic)),
+    ),
+    (
+        IGNORES_WRONG_VERSION,
+        Runner::Session(|s| refusals::check_ignored(s, refusals::Ignored::WrongVersion)),
+    ),
+    (IGNORES_FOREIGN_PUBLISHER, Runner::Session(pairing::check)),
+    (
+        REPLAY_AFTER_CONTROLLER_CHANGE,
+        Runner::Session(replay::check),
+    ),
+    (WATCHDOG, Runner::Session(watchdog::check_trip)),
+    (
+        WATCHDOG_UNDER_FOREIGN_TRAFFIC,
+        Runner::Session(traffic::check),
+    ),
+    (DISABLED_COMMAND, Runner::Session(watchdog::check_disabled)),
+    (CONTROLLER_RESTART, Runner::Session(restart::check)),
 ];
+
+/// The names of [`TABLE`].
+const fn names<const N: usize>(table: &[(&'static str, Runner); N]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = table[i].0;
+        i += 1;
+    }
+    out
+}
+
+/// Every check, in the order [`run`] runs them (check `n` of
+/// docs/CONTRACT.md is `CHECKS[n - 1]`).
+pub const CHECKS: [&str; TABLE.len()] = names(&TABLE);
 
 /// Commands of the [`ANSWERS`] check.
 pub const ANSWER_COMMANDS: usize = 1000;
@@ -380,38 +450,22 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Report {
         }
     };
 
-    let first = session.first_state();
-    let usable = first.passed;
-    checks.push(first);
-    if !usable {
-        fill_not_run(&mut checks, "no usable joint state (first_state failed)");
-        let last = session.finish();
-        return report(options, checks, Clocking::Unknown, Some(last));
-    }
-
-    type Check = fn(&mut Session) -> CheckResult;
-    let sequence: [Check; 12] = [
-        idle::check,
-        answers::check,
-        |s| refusals::check_value(s, refusals::ValueFault::Nan),
-        |s| refusals::check_value(s, refusals::ValueFault::Inf),
-        |s| refusals::check_value(s, refusals::ValueFault::OverLimit),
-        |s| refusals::check_ignored(s, refusals::Ignored::Stale),
-        |s| refusals::check_ignored(s, refusals::Ignored::WrongMagic),
-        |s| refusals::check_ignored(s, refusals::Ignored::WrongVersion),
-        pairing::check,
-        watchdog::check_trip,
-        watchdog::check_disabled,
-        restart::check,
-    ];
-    for check in sequence {
+    for (name, runner) in &TABLE[checks.len()..] {
+        let Runner::Session(check) = runner else {
+            unreachable!("the probe checks come first");
+        };
         if session.interrupted() {
             fill_not_run(&mut checks, "interrupted by a signal");
             break;
         }
         let result = check(&mut session);
+        debug_assert_eq!(result.name, *name);
         let failed = !result.passed;
         checks.push(result);
+        if failed && *name == FIRST_STATE {
+            fill_not_run(&mut checks, "no usable joint state (first_state failed)");
+            break;
+        }
         if failed && node_found && !session.plant_alive() {
             let reason = format!(
                 "the plant side is gone (no live node nncomp-plant-{})",
@@ -486,6 +540,49 @@ mod tests {
         assert!(checks[1..]
             .iter()
             .all(|c| !c.passed && c.detail.contains("no plant")));
+    }
+
+    #[test]
+    fn the_probe_checks_come_first_then_first_state() {
+        assert!(matches!(TABLE[0], (SERVICES, Runner::Probe)));
+        assert!(matches!(TABLE[1], (PLANT_NODE, Runner::Probe)));
+        assert_eq!(TABLE[2].0, FIRST_STATE);
+        assert!(TABLE[2..]
+            .iter()
+            .all(|(_, r)| matches!(r, Runner::Session(_))));
+        let mut unique = CHECKS.to_vec();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), CHECKS.len());
+    }
+
+    /// docs/CONTRACT.md's table of the checks numbers them 1, 2, ... in
+    /// the order of [`CHECKS`].
+    #[test]
+    fn the_contract_numbers_the_checks_in_the_order_they_run() {
+        let page = include_str!("../../docs/CONTRACT.md");
+        let section = page
+            .split("## Checking a bridge: `nncomp conform`")
+            .nth(1)
+            .expect("the conform section");
+        // The table whose header is `| # | check | ...`, to its end.
+        let rows: Vec<(String, String)> = section
+            .lines()
+            .skip_while(|l| !l.starts_with("| # | check |"))
+            .skip(2)
+            .take_while(|l| l.starts_with('|'))
+            .map(|l| {
+                let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+                let name = cells[2].trim_matches('`');
+                (cells[1].to_owned(), name.to_owned())
+            })
+            .collect();
+        let expected: Vec<(String, String)> = CHECKS
+            .iter()
+            .enumerate()
+            .map(|(i, n)| ((i + 1).to_string(), (*n).to_owned()))
+            .collect();
+        assert_eq!(rows, expected);
     }
 
     #[test]

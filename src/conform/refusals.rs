@@ -12,14 +12,21 @@
 //! - Refused and not answered ([`IGNORES_STALE`], [`IGNORES_WRONG_MAGIC`],
 //!   [`IGNORES_WRONG_VERSION`]): a new sample must show COMMAND_REJECTED
 //!   and `last_command_sequence` must stay that of the priming command.
+//! - [`SEQUENCE_BOUND`] (validation check 2a): a valid command more than
+//!   [`MAX_SEQUENCE_STEP`] ahead of the priming is refused and not answered
+//!   like the above, and moves nothing: the priming's + 1 is applied and
+//!   answered after it.
 
 use super::session::{Abort, Received, Sent, Session};
 use super::stats::{equivalent_torque, finite, sub};
 use super::{
     CheckResult, IGNORES_STALE, IGNORES_WRONG_MAGIC, IGNORES_WRONG_VERSION, REJECTS_INF,
-    REJECTS_NAN, REJECTS_OVER_LIMIT,
+    REJECTS_NAN, REJECTS_OVER_LIMIT, SEQUENCE_BOUND,
 };
-use crate::wire::{state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION};
+use crate::wire::{
+    command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
+    MAX_SEQUENCE_STEP,
+};
 
 /// A command refused for its values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,7 +56,7 @@ pub(crate) enum Ignored {
     Stale,
     /// `JointState`'s magic instead of `TorqueCommand`'s.
     WrongMagic,
-    /// Layout version 2.
+    /// Layout version `LAYOUT_VERSION + 1` (3).
     WrongVersion,
 }
 
@@ -208,11 +215,13 @@ pub(crate) struct IgnoredOutcome {
     pub answered_with: Option<u64>,
 }
 
-/// Judges an outcome; `Err` says what is wrong.
-pub(crate) fn judge_ignored(o: &IgnoredOutcome, primed: u64) -> Result<(), String> {
+/// Judges an outcome; `Err` says what is wrong. `primed` is the
+/// `last_command_sequence` that must stay; `rule` what the contract says of
+/// the command (for the message).
+pub(crate) fn judge_ignored(o: &IgnoredOutcome, primed: u64, rule: &str) -> Result<(), String> {
     if let Some(lcs) = o.answered_with {
         return Err(format!(
-            "answered: last_command_sequence became {lcs} (was {primed}); a stale or foreign-layout command must not change it"
+            "answered: last_command_sequence became {lcs} (was {primed}); {rule}"
         ));
     }
     if o.new_samples == 0 {
@@ -227,18 +236,20 @@ pub(crate) fn judge_ignored(o: &IgnoredOutcome, primed: u64) -> Result<(), Strin
     Ok(())
 }
 
-/// Primes, sends `make(session, primed)` and watches until two new samples
+/// What the contract says of a stale or foreign-layout command.
+const NOT_ANSWERED: &str = "a stale or foreign-layout command must not change it";
+
+/// Watches what follows `sent`, a command that must not be answered,
+/// until two new samples (`sequence` above `s0`, the newest before it)
 /// stamped after it came (a free-run plant judges it by the second at the
-/// latest) or the window ends.
-fn ignored_case(
+/// latest) or the window ends. `lcs` is the `last_command_sequence` that
+/// must stay.
+pub(crate) fn watch_ignored(
     session: &mut Session,
-    make: impl FnOnce(&mut Session, &Sent) -> TorqueCommand,
-) -> Result<(TorqueCommand, u64, IgnoredOutcome), String> {
-    let (primed, answer) = session.prime()?;
-    let command = make(session, &primed);
-    let s0 = answer.state.sequence;
-    let k = primed.sequence();
-    let sent = session.send(command).map_err(|e| e.to_string())?;
+    sent: &Sent,
+    s0: u64,
+    lcs: u64,
+) -> Result<IgnoredOutcome, String> {
     let window = 50_000_000u64.max(20 * session.opts.period_ns);
     let send_ns = sent.send_ns;
     let seen = session
@@ -250,7 +261,7 @@ fn ignored_case(
         })
         .map_err(|e: Abort| e.to_string())?;
     let new: Vec<&Received> = seen.iter().filter(|r| r.state.sequence > s0).collect();
-    let outcome = IgnoredOutcome {
+    Ok(IgnoredOutcome {
         states: seen.len(),
         new_samples: new.len(),
         rejected: new
@@ -259,8 +270,21 @@ fn ignored_case(
         answered_with: seen
             .iter()
             .map(|r| r.state.last_command_sequence)
-            .find(|&lcs| lcs != k),
-    };
+            .find(|&other| other != lcs),
+    })
+}
+
+/// Primes, sends `make(session, primed)` and watches it
+/// ([`watch_ignored`]).
+fn ignored_case(
+    session: &mut Session,
+    make: impl FnOnce(&mut Session, &Sent) -> TorqueCommand,
+) -> Result<(TorqueCommand, u64, IgnoredOutcome), String> {
+    let (primed, answer) = session.prime()?;
+    let command = make(session, &primed);
+    let k = primed.sequence();
+    let sent = session.send(command).map_err(|e| e.to_string())?;
+    let outcome = watch_ignored(session, &sent, answer.state.sequence, k)?;
     Ok((command, k, outcome))
 }
 
@@ -276,27 +300,33 @@ pub(crate) fn check_ignored(session: &mut Session, kind: Ignored) -> CheckResult
 fn run_ignored(session: &mut Session, kind: Ignored) -> Result<CheckResult, String> {
     let name = kind.name();
     type Make = fn(&mut Session, &Sent) -> TorqueCommand;
-    let cases: Vec<(&str, Make)> = match kind {
+    let cases: Vec<(String, Make)> = match kind {
         Ignored::Stale => vec![
-            ("sequence equal to the last applied", |s, primed| {
+            ("sequence equal to the last applied".into(), |s, primed| {
                 let t = s.valid_torque();
                 Session::raw(primed.sequence(), primed.command.flags, t)
             }),
-            ("sequence below the last applied", |s, primed| {
+            ("sequence below the last applied".into(), |s, primed| {
                 let t = s.valid_torque();
                 Session::raw(primed.sequence() - 1, primed.command.flags, t)
             }),
         ],
-        Ignored::WrongMagic => vec![("JointState's magic", |s, _| {
+        Ignored::WrongMagic => vec![("JointState's magic".into(), |s, _| {
             let mut c = s.valid();
             c.magic = JointState::MAGIC;
             c
         })],
-        Ignored::WrongVersion => vec![("layout version 2", |s, _| {
-            let mut c = s.valid();
-            c.layout_version = LAYOUT_VERSION + 1;
-            c
-        })],
+        Ignored::WrongVersion => vec![(
+            format!(
+                "layout version {} (this page's is {LAYOUT_VERSION})",
+                LAYOUT_VERSION + 1
+            ),
+            |s, _| {
+                let mut c = s.valid();
+                c.layout_version = LAYOUT_VERSION + 1;
+                c
+            },
+        )],
     };
     let mut parts = Vec::new();
     let mut failures = Vec::new();
@@ -308,7 +338,7 @@ fn run_ignored(session: &mut Session, kind: Ignored) -> Result<CheckResult, Stri
             outcome.new_samples,
             if outcome.rejected { "set" } else { "not set" },
         );
-        match judge_ignored(&outcome, primed) {
+        match judge_ignored(&outcome, primed, NOT_ANSWERED) {
             Ok(()) => parts.push(seen),
             Err(e) => failures.push(format!("{what} (sequence {}): {e}", command.sequence)),
         }
@@ -318,6 +348,78 @@ fn run_ignored(session: &mut Session, kind: Ignored) -> Result<CheckResult, Stri
     } else {
         CheckResult::fail(name, failures.join("; "))
     })
+}
+
+/// Runs the [`SEQUENCE_BOUND`] check.
+pub(crate) fn check_sequence_bound(session: &mut Session) -> CheckResult {
+    match run_sequence_bound(session) {
+        Ok(result) => result,
+        Err(e) => CheckResult::fail(SEQUENCE_BOUND, e),
+    }
+}
+
+fn run_sequence_bound(session: &mut Session) -> Result<CheckResult, String> {
+    let (primed, answer) = session.prime()?;
+    let p = primed.sequence();
+    // Valid in every respect (layout, newer than the reference, ENABLE, a
+    // small torque) but one step too far ahead of the paired controller's
+    // last applied sequence.
+    let far = p + MAX_SEQUENCE_STEP + 1;
+    let torque = session.valid_torque();
+    let command = Session::raw(far, command_flags::ENABLE, torque);
+    let sent = session.send(command).map_err(|e| e.to_string())?;
+    let outcome = watch_ignored(session, &sent, answer.state.sequence, p)?;
+    let rule = format!(
+        "a command more than MAX_SEQUENCE_STEP ({MAX_SEQUENCE_STEP}) above the last applied is refused and not answered (validation check 2a)"
+    );
+    let judged = judge_ignored(&outcome, p, &rule);
+    if judged.is_err() {
+        // The plant may have taken it as its staleness reference: number
+        // the next commands above it, so that later checks can still run.
+        session.skip_past(far);
+    }
+    // Nothing moved: the priming's + 1 (after a failure: the far one's + 1)
+    // is applied and answered.
+    let next = session.valid();
+    let next_sent = session.send(next).map_err(|e| e.to_string())?;
+    let k = next_sent.sequence();
+    let after = match session.answer(&next_sent).map_err(|e| e.to_string())? {
+        None => Err(format!(
+            "the valid command {k} after it was not answered within {} ms{}",
+            session.answer_timeout_ns() / 1_000_000,
+            if k == p + 1 {
+                " (the far-ahead command moved the staleness reference?)"
+            } else {
+                ""
+            }
+        )),
+        Some(a) => match session.answer_problem(&a, k) {
+            Some(problem) => Err(format!(
+                "the valid command {k} after it was answered with {problem}"
+            )),
+            None => Ok(()),
+        },
+    };
+    let seen = format!(
+        "sequence {far} (the priming's {p} + {MAX_SEQUENCE_STEP} + 1): {} new sample(s), COMMAND_REJECTED {}",
+        outcome.new_samples,
+        if outcome.rejected { "set" } else { "not set" },
+    );
+    let result = match (judged, after) {
+        (Ok(()), Ok(())) => CheckResult::pass(
+            SEQUENCE_BOUND,
+            format!(
+                "refused, not answered: {seen}, last_command_sequence stayed {p}; then {k} (the priming's + 1) was applied and answered"
+            ),
+        ),
+        (judged, after) => {
+            let problems: Vec<String> = [judged.err(), after.err()].into_iter().flatten().collect();
+            CheckResult::fail(SEQUENCE_BOUND, format!("{}; {seen}", problems.join("; ")))
+        }
+    };
+    Ok(result
+        .with("far_sequence", far)
+        .with("step", MAX_SEQUENCE_STEP + 1))
 }
 
 #[cfg(test)]
@@ -392,24 +494,24 @@ mod tests {
             rejected: true,
             answered_with: None,
         };
-        assert_eq!(judge_ignored(&good, 9), Ok(()));
+        assert_eq!(judge_ignored(&good, 9, NOT_ANSWERED), Ok(()));
         let answered = IgnoredOutcome {
             answered_with: Some(10),
             ..good.clone()
         };
-        assert!(judge_ignored(&answered, 9)
+        assert!(judge_ignored(&answered, 9, NOT_ANSWERED)
             .unwrap_err()
             .contains("became 10"));
         let silent = IgnoredOutcome {
             new_samples: 0,
             ..good.clone()
         };
-        assert!(judge_ignored(&silent, 9).is_err());
+        assert!(judge_ignored(&silent, 9, NOT_ANSWERED).is_err());
         let unflagged = IgnoredOutcome {
             rejected: false,
             ..good
         };
-        assert!(judge_ignored(&unflagged, 9)
+        assert!(judge_ignored(&unflagged, 9, NOT_ANSWERED)
             .unwrap_err()
             .contains("COMMAND_REJECTED"));
     }

@@ -7,6 +7,7 @@ use std::collections::VecDeque;
 use std::fmt;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::sender::CommandSender;
 use super::{CheckResult, Clocking, FinalCommand, Options, FIRST_STATE};
 use crate::rt::clock::{monotonic_ns, poll_until};
 use crate::transport::{peer_alive, ControllerPorts};
@@ -79,6 +80,8 @@ impl Received {
             (state_flags::COMMAND_REJECTED, "COMMAND_REJECTED"),
             (state_flags::TORQUE_SATURATED, "TORQUE_SATURATED"),
             (state_flags::FAULT, "FAULT"),
+            (state_flags::BRIDGE_ERROR, "BRIDGE_ERROR"),
+            (state_flags::TORQUE_HELD, "TORQUE_HELD"),
         ];
         let set: Vec<&str> = names
             .iter()
@@ -178,6 +181,13 @@ impl<'a> Session<'a> {
         self.last_sequence
     }
 
+    /// Numbers the next commands above `sequence` (after a command of
+    /// another sender, or one far ahead, that a plant side may have taken
+    /// as its staleness reference).
+    pub fn skip_past(&mut self, sequence: u64) {
+        self.last_sequence = self.last_sequence.max(sequence);
+    }
+
     /// The next valid torque: `+-|tau| x (1, 1)`, the sign alternating.
     pub fn valid_torque(&mut self) -> [f64; 2] {
         let t = self.sign * self.opts.torque_nm;
@@ -269,7 +279,7 @@ impl<'a> Session<'a> {
 
     /// Sleeps (spinning first for `spin_ns`) until a state may be waiting,
     /// `deadline_ns`, or at most [`STOP_CHECK_NS`].
-    fn pause(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), Abort> {
+    pub fn pause(&self, spin_ns: u64, deadline_ns: u64) -> Result<(), Abort> {
         let ports = self.ports()?;
         let until = deadline_ns.min(monotonic_ns() + STOP_CHECK_NS);
         poll_until(spin_ns, until, || ports.has_state().unwrap_or(true));
@@ -341,6 +351,36 @@ impl<'a> Session<'a> {
             .publish(&command)
             .map_err(|e| Abort::Transport(e.to_string()))?;
         Ok(Sent { command, send_ns })
+    }
+
+    /// Publishes `command` (stamped now) from another sender of this
+    /// process, after taking the states waiting, as [`Session::send`] does.
+    pub fn send_via(
+        &mut self,
+        sender: &CommandSender,
+        mut command: TorqueCommand,
+    ) -> Result<Sent, Abort> {
+        self.drain()?;
+        let send_ns = monotonic_ns();
+        command.stamp_ns = send_ns;
+        command.state_sequence = self.newest().map_or(0, |r| r.state.sequence);
+        sender.publish(&command).map_err(Abort::Transport)?;
+        Ok(Sent { command, send_ns })
+    }
+
+    /// Publishes `command` byte for byte as it is (a replay: its stamp and
+    /// state sequence are not renewed) from the checker's own publisher,
+    /// after taking the states waiting.
+    pub fn replay(&mut self, command: &TorqueCommand) -> Result<Sent, Abort> {
+        self.drain()?;
+        let send_ns = monotonic_ns();
+        self.ports()?
+            .publish(command)
+            .map_err(|e| Abort::Transport(e.to_string()))?;
+        Ok(Sent {
+            command: *command,
+            send_ns,
+        })
     }
 
     /// Waits for the state answering `sent` (`last_command_sequence >=` its
