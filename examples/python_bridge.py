@@ -146,7 +146,11 @@ drives anything:
 - `no-echo`: last_command_sequence stays 0, so no command is ever answered;
 - `no-pairing`: every publisher's commands are judged, as before pairing;
 - `no-sequence-bound`: no check 2a: a command far ahead is applied (and
-  then every real command is stale).
+  then every real command is stale);
+- `per-controller-sequences`: the rule before issue 19: the staleness
+  reference and last_command_sequence start again from 0 when a
+  layout-valid command of another publisher is judged while unpaired, so a
+  signed-off controller's command can be replayed.
 
 Stops after --commands N commands received (0: no limit), on SIGTERM or
 SIGINT, or after --timeout seconds, then prints one JSON line on stdout:
@@ -231,7 +235,7 @@ WARNING_INTERVAL_NS = 1_000_000_000
 
 # --break modes: deliberate contract violations for tests/conform.rs.
 BREAK_MODES = ("no-watchdog", "no-hold", "apply-nan", "no-echo", "no-pairing",
-               "no-sequence-bound")
+               "no-sequence-bound", "per-controller-sequences")
 
 # The fixed configuration this stand-in reports, rad.
 Q_RAD = (1.7174, 3.0663)
@@ -590,6 +594,14 @@ class Bridge:
 
     def handle(self, cmd, origin, now_ns):
         """Judges one command, counts it, and runs its sample."""
+        if (self.breakage == "per-controller-sequences" and self.paired is None
+                and origin[0] != self.last_judged_publisher
+                and cmd.magic == TORQUE_COMMAND_MAGIC
+                and cmd.layout_version == LAYOUT_VERSION):
+            # --break per-controller-sequences: each sender its own sequence
+            # space (the replay hazard this bridge otherwise avoids).
+            self.reference = 0
+            self.last_processed = 0
         c = self.counts
         c["commands_received"] += 1
         verdict = self.validate(cmd, now_ns)

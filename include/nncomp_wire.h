@@ -102,10 +102,10 @@
 #define NNCOMP_SERVICE_COMMAND_READY "command_ready" /* controller notifies */
 #define NNCOMP_SERVICE_STATE_READY "state_ready"     /* plant notifies */
 
-/* An instance name is 1 to this many characters of [A-Za-z0-9_-]. */
-/* Largest step of a command's sequence over the last applied one that a
- * plant accepts from its paired controller (docs/CONTRACT.md, check 2a). */
+/* Largest step of a command's sequence over the staleness reference that a
+ * plant accepts (docs/CONTRACT.md, check 2a). */
 #define NNCOMP_MAX_SEQUENCE_STEP 1048576u
+/* An instance name is 1 to this many characters of [A-Za-z0-9_-]. */
 #define NNCOMP_MAX_INSTANCE_LEN 64
 
 /* ---- Quality of service of the publish-subscribe services ------------- */

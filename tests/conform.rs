@@ -5,10 +5,8 @@
 //! examples/python_bridge.py, and fails, naming the
 //! failing check, against each of the bridge's deliberately broken modes
 //! (`--break no-watchdog`, `no-hold`, `apply-nan`, `no-echo`, `no-pairing`,
-//! `no-sequence-bound`), against the bridge with each controller's
-//! sequences counted on their own (the replay of issue 19, made by a
-//! shim around the bridge), and against a service created with a setting
-//! below the contract's.
+//! `no-sequence-bound`, and `per-controller-sequences`, the replay of issue
+//! 19), and against a service created with a setting below the contract's.
 //!
 //! The assertions are on the check names and pass/fail of the `--json`
 //! report; the only timing judged is the checker's own. The tests that
@@ -409,30 +407,8 @@ fn conform_fails_the_watchdog_checks_against_a_bridge_without_a_hold_stage() {
 /// The replay of issue 19, item 14: a plant that gives each controller its
 /// own sequence space (the staleness reference and last_command_sequence
 /// start again from 0 when another publisher's command is judged while
-/// unpaired) applies a signed-off controller's old command again. The
-/// Python bridge has no such mode; a shim run in its place reintroduces
-/// the old rule around its `Bridge.handle`.
-const PER_CONTROLLER_SEQUENCES: &str = r#"
-import importlib.util, sys
-path = sys.argv[1]
-spec = importlib.util.spec_from_file_location("python_bridge", path)
-pb = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(pb)
-for name in ("reference", "last_processed", "paired", "last_judged_publisher"):
-    assert name in pb.Bridge.__init__.__code__.co_names, f"the shim needs Bridge.{name}"
-handle = pb.Bridge.handle
-def per_controller(self, cmd, origin, now_ns):
-    if (self.paired is None and origin[0] != self.last_judged_publisher
-            and cmd.magic == pb.TORQUE_COMMAND_MAGIC
-            and cmd.layout_version == pb.LAYOUT_VERSION):
-        self.reference = 0
-        self.last_processed = 0
-    return handle(self, cmd, origin, now_ns)
-pb.Bridge.handle = per_controller
-sys.argv = sys.argv[1:]
-pb.main()
-"#;
-
+/// unpaired) applies a signed-off controller's old command again: the
+/// Python bridge's `--break per-controller-sequences`.
 #[test]
 fn conform_fails_the_replay_check_against_a_bridge_with_per_controller_sequences() {
     let test = "conform_fails_the_replay_check_against_a_bridge_with_per_controller_sequences";
@@ -442,14 +418,7 @@ fn conform_fails_the_replay_check_against_a_bridge_with_per_controller_sequences
     let _one = exclusive();
     let id = instance("replay");
     let scratch = Scratch::new(&id);
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/python_bridge.py");
-    let mut command = Command::new("python3");
-    command
-        .args(["-c", PER_CONTROLLER_SEQUENCES])
-        .arg(script)
-        .args(["--instance", &id, "--timeout", BRIDGE_SELF_TIMEOUT_S]);
-    let mut bridge = Proc::start(&scratch, "python_bridge_shim", &mut command);
-    bridge.wait_for_log("that it is ready", |l| l.contains("python_bridge: ready"));
+    let _bridge = bridge(&scratch, &id, &["--break", "per-controller-sequences"]);
     let (code, report, conform) = conform(&scratch, &id, &[]);
     assert_fails(code, &report, "replay_after_controller_change", &conform);
     let c = check(&report, "replay_after_controller_change");

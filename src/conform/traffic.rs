@@ -12,7 +12,7 @@
 //! - no state answers a foreign command (`last_command_sequence` stays the
 //!   priming's) and none clears WATCHDOG_TRIPPED once set;
 //! - the first WATCHDOG_TRIPPED state comes at most `watchdog + hold + 1`
-//!   periods (plus [`LATENCY_ALLOWANCE`], one period, for the plant's
+//!   periods (plus one period for the plant's
 //!   wake-up) after the state answering the priming (their `stamp_ns`, as
 //!   the watchdog check measures): the hold stage is bounded in wall time;
 //!   and not before `watchdog + hold - 1` periods: a foreign command
@@ -37,6 +37,7 @@ use crate::wire::{command_flags, state_flags};
 use super::sender::CommandSender;
 use super::session::{Received, Session};
 use super::stats::median;
+use super::watchdog::trip_window_ns;
 use super::{CheckResult, WATCHDOG_UNDER_FOREIGN_TRAFFIC};
 
 const NAME: &str = WATCHDOG_UNDER_FOREIGN_TRAFFIC;
@@ -49,12 +50,6 @@ const MAX_DISCARDED: usize = 3;
 pub(crate) const FOREIGN_PERIOD_NS: u64 = 1_000_000;
 /// Share of the periods the tripped plant's clock must keep.
 pub(crate) const MIN_KEPT: f64 = 0.9;
-/// The plant's wake-up latency allowed on top of `watchdog + hold + 1`
-/// periods, in periods. A free-run plant trips at a tick, measured usually
-/// the tick `watchdog + hold + 1` periods after the priming's (24.04 ms
-/// with the defaults), and that tick is late by the plant's wake-up
-/// latency; the same window as the watchdog check's for free-run.
-pub(crate) const LATENCY_ALLOWANCE: f64 = 1.0;
 /// Spin while watching, ns.
 const SPIN_NS: u64 = 50_000;
 
@@ -64,15 +59,6 @@ pub(crate) fn traffic_ns(trip_periods: u32, period_ns: u64) -> u64 {
     300_000_000u64.max((u64::from(trip_periods) + 101) * period_ns)
 }
 
-/// The accepted trip times from the state answering the priming,
-/// `[earliest, latest]`, ns.
-pub(crate) fn trip_window_ns(trip_periods: u32, period_ns: u64) -> (u64, u64) {
-    let latest = f64::from(trip_periods) + 1.0 + LATENCY_ALLOWANCE;
-    (
-        u64::from(trip_periods.saturating_sub(1)) * period_ns,
-        (latest * period_ns as f64).round() as u64,
-    )
-}
 
 /// The share of periods kept from `first` (the first tripped state) to
 /// `last`: the `sequence` advance over the periods between their stamps;
@@ -397,10 +383,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_trip_window_is_watchdog_plus_hold_from_minus_one_to_plus_one_and_one_of_wake_up() {
-        assert_eq!(trip_window_ns(23, 1_000_000), (22_000_000, 25_000_000));
-        assert_eq!(trip_window_ns(3, 2_000_000), (4_000_000, 10_000_000));
-        assert_eq!(trip_window_ns(0, 1_000_000), (0, 2_000_000));
+    fn the_traffic_lasts_300_ms_or_the_trip_bound_and_100_periods() {
         assert_eq!(traffic_ns(23, 1_000_000), 300_000_000);
         assert_eq!(traffic_ns(23, 10_000_000), 1_240_000_000);
     }

@@ -26,7 +26,7 @@
 
 use super::session::{Abort, Received, Session};
 use super::stats::{median, norm};
-use super::{CheckResult, Clocking, DISABLED_COMMAND, WATCHDOG};
+use super::{CheckResult, DISABLED_COMMAND, WATCHDOG};
 use crate::wire::state_flags;
 
 /// Measurements of the trip time.
@@ -44,12 +44,16 @@ const DISABLED_ATTEMPTS: usize = 3;
 /// still pass; the median over the tries is judged.
 const MIN_TICK_SHARE: f64 = 0.5;
 
-/// The accepted trip times `[low, high]` from the state answering the last
-/// command, ns.
-pub(crate) fn trip_window_ns(periods: u32, period_ns: u64, clocking: Clocking) -> (u64, u64) {
-    let p = u64::from(periods);
-    let extra = if clocking == Clocking::FreeRun { 2 } else { 1 };
-    (p.saturating_sub(1) * period_ns, (p + extra) * period_ns)
+/// The accepted trip times from the state answering the last applied
+/// command, `[earliest, latest]`, ns, in both clockings: at most the
+/// contract's bound, `watchdog + hold + 1` periods, plus one period of the
+/// plant's wake-up latency (a free-run plant trips at a tick, usually the
+/// one just after the bound); at least `watchdog + hold - 1` periods (a
+/// hold stage that ends early fails). The watchdog check and the check
+/// under foreign traffic judge by this one window.
+pub(crate) fn trip_window_ns(trip_periods: u32, period_ns: u64) -> (u64, u64) {
+    let p = u64::from(trip_periods);
+    (p.saturating_sub(1) * period_ns, (p + 2) * period_ns)
 }
 
 /// Whether the velocity grew from `first` to `last` while the safe torque
@@ -234,7 +238,7 @@ fn run_trip(session: &mut Session) -> Result<CheckResult, String> {
         .map(|t| t.trip_ns.map_or(f64::INFINITY, |n| n as f64))
         .collect();
     let med = median(&trips).unwrap_or(f64::INFINITY);
-    let (low, high) = trip_window_ns(opts.trip_periods(), opts.period_ns, session.clocking);
+    let (low, high) = trip_window_ns(opts.trip_periods(), opts.period_ns);
     let shares: Vec<f64> = tries.iter().map(|t| t.tick_share).collect();
     let share = median(&shares).unwrap_or(0.0);
     let shown: Vec<String> = trips
@@ -457,19 +461,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_trip_window_is_one_period_either_way_and_one_more_for_free_run() {
-        assert_eq!(
-            trip_window_ns(3, 1_000_000, Clocking::Follow),
-            (2_000_000, 4_000_000)
-        );
-        assert_eq!(
-            trip_window_ns(3, 1_000_000, Clocking::FreeRun),
-            (2_000_000, 5_000_000)
-        );
-        assert_eq!(
-            trip_window_ns(1, 1_000_000, Clocking::Unknown),
-            (0, 2_000_000)
-        );
+    fn the_trip_window_is_watchdog_plus_hold_from_minus_one_to_plus_one_and_one_of_wake_up() {
+        assert_eq!(trip_window_ns(23, 1_000_000), (22_000_000, 25_000_000));
+        assert_eq!(trip_window_ns(3, 2_000_000), (4_000_000, 10_000_000));
+        assert_eq!(trip_window_ns(0, 1_000_000), (0, 2_000_000));
     }
 
     #[test]
