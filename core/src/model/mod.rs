@@ -10,8 +10,21 @@
 //! are separate traits on purpose: the plant integrates the *true* dynamics,
 //! while the controller evaluates a *nominal* dynamics model with the same
 //! (exactly known) kinematics, and the two must never be confused.
+//!
+//! ```text
+//! five_bar   the paper's robot: closed form (eqs. 43-48)
+//! spatial    6D vectors, placements and inertias (Featherstone 2008, ch. 2)
+//! chain      SerialChain<N>: a serial arm's kinematics; AnyChain picks N at load
+//! dynamics   its mass matrix (CRBA) and inverse dynamics (RNEA)
+//! urdf       (feature `urdf`) the chain from a URDF file
+//! ```
 
+pub mod chain;
+pub mod dynamics;
 pub mod five_bar;
+pub mod spatial;
+#[cfg(feature = "urdf")]
+pub mod urdf;
 
 use nalgebra::{SMatrix, SVector};
 
