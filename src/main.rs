@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 use cmd::conform::{conform, ConformArgs};
 use cmd::experiment::{plot, run_sim, run_two_process, PlotArgs, RunArgs, SimArgs};
+use cmd::model::{model, ModelArgs};
 use cmd::monitor::{list, record, relay, watch, ListArgs, RecordArgs, RelayArgs, WatchArgs};
 use cmd::sweep::{sweep, SweepArgs};
 use nncomp::experiment::{Config, PRESETS};
@@ -55,12 +56,17 @@ enum Command {
     /// playing the controller: one PASS/FAIL line per check; exit 0 only
     /// if all pass, 1 if any fails, 2 for bad arguments.
     Conform(ConformArgs),
+    /// A URDF robot's model at a joint state: mass matrix, C q' + g, g, tool
+    /// pose, the tool point's Jacobian and J' q', in the base frame
+    /// (docs/ROBOTS.md); exit 2 for bad arguments or a URDF that gives no model.
+    Model(ModelArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Conform(args) => return conform(&args),
+        Command::Model(args) => return model(&args),
         Command::Sim(args) => run_sim(&args),
         Command::Run(args) => run_two_process(&args),
         Command::Record(args) => record(&args),

@@ -3,5 +3,6 @@
 
 pub(crate) mod conform;
 pub(crate) mod experiment;
+pub(crate) mod model;
 pub(crate) mod monitor;
 pub(crate) mod sweep;
