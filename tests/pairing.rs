@@ -254,6 +254,19 @@ fn a_sequence_of_2_pow_64_minus_1_locks_nobody_out() {
     assert_eq!(u64_of(&p, "pairings"), 2, "{p}");
 }
 
+/// Waits for the plant's state on `ports` (the initial one, republished
+/// while idle) and returns its sequence.
+fn newest_state(ports: &ControllerPorts) -> u64 {
+    let mut state = None;
+    wait_for("the initial state", || {
+        while let Some(s) = ports.receive().expect("receive") {
+            state = Some(s.sequence);
+        }
+        state.is_some()
+    });
+    state.expect("a state")
+}
+
 /// Issue 19, item 10: after controller A signs off, another controller's
 /// commands are judged (a refused one while unpaired, then an applied one
 /// that pairs, then its sign-off), and A replays its old applied command
@@ -268,14 +281,7 @@ fn a_signed_off_controllers_command_is_never_applied_again() {
     let mut plant = plant(&scratch, &name);
     {
         let a = ControllerPorts::open(&name).expect("controller A's ports");
-        let mut state = None;
-        wait_for("the initial state", || {
-            while let Some(s) = a.receive().expect("receive") {
-                state = Some(s.sequence);
-            }
-            state.is_some()
-        });
-        let mut state = state.expect("initial");
+        let mut state = newest_state(&a);
         let mut send = |ports: &ControllerPorts, cmd: TorqueCommand| {
             ports.publish(&cmd).expect("publish");
             let s = answer(&a, &mut plant, state);
@@ -335,14 +341,7 @@ fn a_disabled_command_with_keep_paired_keeps_the_plant() {
     {
         let a = ControllerPorts::open(&name).expect("controller A's ports");
         let b = ControllerPorts::open(&name).expect("an intruder's ports");
-        let mut state = None;
-        wait_for("the initial state", || {
-            while let Some(s) = a.receive().expect("receive") {
-                state = Some(s.sequence);
-            }
-            state.is_some()
-        });
-        let mut state = state.expect("initial");
+        let mut state = newest_state(&a);
         let mut send = |ports: &ControllerPorts, cmd: TorqueCommand| {
             ports.publish(&cmd).expect("publish");
             let s = answer(&a, &mut plant, state);

@@ -59,7 +59,6 @@ pub(crate) fn traffic_ns(trip_periods: u32, period_ns: u64) -> u64 {
     300_000_000u64.max((u64::from(trip_periods) + 101) * period_ns)
 }
 
-
 /// The share of periods kept from `first` (the first tripped state) to
 /// `last`: the `sequence` advance over the periods between their stamps;
 /// `None` if less than one period lies between them.
