@@ -148,6 +148,16 @@ fn many_states(model: &UrdfModel, path: &PathBuf) -> Result<(), String> {
     out.flush().map_err(|e| e.to_string())
 }
 
+/// `x` for a table of 6 decimals: what would print as -0.000000 prints as
+/// 0.000000 (the JSON keeps every bit).
+fn shown(x: f64) -> f64 {
+    if x.abs() < 5e-7 {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// The readable form: the chain, then each quantity.
 fn table(model: &UrdfModel, q: &[f64], dq: &[f64], at: &ModelQuantities) -> String {
     use std::fmt::Write as _;
@@ -189,10 +199,10 @@ fn table(model: &UrdfModel, q: &[f64], dq: &[f64], at: &ModelQuantities) -> Stri
             s,
             "  {name:<width$}  {:<10}  {:>12.6}  {:>12.6}  {:>12.6}  {:>12.6}",
             kind.urdf_name(),
-            q[i] + 0.0,
-            dq[i] + 0.0,
-            at.bias[i] + 0.0,
-            at.gravity[i] + 0.0
+            shown(q[i]),
+            shown(dq[i]),
+            shown(at.bias[i]),
+            shown(at.gravity[i])
         );
     }
     let _ = writeln!(
@@ -202,8 +212,7 @@ fn table(model: &UrdfModel, q: &[f64], dq: &[f64], at: &ModelQuantities) -> Stri
     let matrix = |s: &mut String, title: &str, rows: &[Vec<f64>]| {
         let _ = writeln!(s, "\n{title}");
         for row in rows {
-            // `+ 0.0` prints -0 as 0.
-            let cells: Vec<String> = row.iter().map(|x| format!("{:>12.6}", x + 0.0)).collect();
+            let cells: Vec<String> = row.iter().map(|x| format!("{:>12.6}", shown(*x))).collect();
             let _ = writeln!(s, "  {}", cells.join(" "));
         }
     };
@@ -212,9 +221,9 @@ fn table(model: &UrdfModel, q: &[f64], dq: &[f64], at: &ModelQuantities) -> Stri
     let _ = writeln!(
         s,
         "\ntool_position_m: ({:.6}, {:.6}, {:.6})",
-        p[0] + 0.0,
-        p[1] + 0.0,
-        p[2] + 0.0
+        shown(p[0]),
+        shown(p[1]),
+        shown(p[2])
     );
     let rotation: Vec<Vec<f64>> = at.tool_rotation.iter().map(|r| r.to_vec()).collect();
     matrix(
@@ -230,7 +239,7 @@ fn table(model: &UrdfModel, q: &[f64], dq: &[f64], at: &ModelQuantities) -> Stri
     let cells: Vec<String> = at
         .jacobian_dot_qdot
         .iter()
-        .map(|x| format!("{:.6}", x + 0.0))
+        .map(|x| format!("{:.6}", shown(*x)))
         .collect();
     let _ = writeln!(
         s,

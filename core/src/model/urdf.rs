@@ -623,13 +623,16 @@ impl<'a> Tree<'a> {
             .ok_or_else(|| UrdfError::UnknownLink {
                 role,
                 name: name.to_owned(),
-                known: self
-                    .robot
-                    .links
-                    .iter()
-                    .map(|l| l.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: if self.robot.links.is_empty() {
+                    "(none)".to_owned()
+                } else {
+                    self.robot
+                        .links
+                        .iter()
+                        .map(|l| l.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                },
             })
     }
 
@@ -897,6 +900,20 @@ mod tests {
         assert_eq!(
             error(&roots, &options("tool")),
             "the URDF has 2 root links (world, stray); name the base with base_link"
+        );
+        // A loop (every link of it has one parent).
+        let looped = urdf.replace(
+            "</robot>",
+            r#"<link name="a"/><link name="b"/>
+               <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
+               <joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#,
+        );
+        assert!(error(&looped, &options("tool")).ends_with("form a loop: not a tree"));
+        // Two joints of one name.
+        let twice = urdf.replace(r#"name="cover""#, r#"name="shoulder""#);
+        assert_eq!(
+            error(&twice, &options("tool")),
+            "the URDF has two joints named `shoulder`"
         );
         // Not a URDF.
         assert!(error("<robot", &options("tool")).starts_with("cannot parse URDF: "));
