@@ -19,6 +19,7 @@
 
 pub mod config_error;
 pub mod model;
+pub mod plane_motion;
 pub mod random;
 pub mod rt;
 pub mod settings;
@@ -28,5 +29,7 @@ pub mod trajectory;
 pub mod transport;
 pub mod wire;
 
+#[cfg(all(feature = "cli", feature = "urdf"))]
+pub mod arm_setup;
 #[cfg(feature = "cli")]
 pub mod cli;
