@@ -101,16 +101,11 @@ pub fn with_arm<R>(
     f: impl ArmVisitor<Output = R>,
 ) -> Result<(R, Vec<String>), ConfigError> {
     use crate::model::constrained_arm::ArmCase;
-    let (d, names) = urdf_chain(&robot)?;
+    let (d, names) = urdf_chain(robot)?;
     let plane = surface.plane()?;
     let home = &robot.home_q_rad;
-    let arm_error = |e: ConstrainedArmError| {
-        bad(
-            "robot.urdf",
-            format!("{:?}", robot.urdf),
-            e.to_string(),
-        )
-    };
+    let arm_error =
+        |e: ConstrainedArmError| bad("robot.urdf", format!("{:?}", robot.urdf), e.to_string());
     let orientation = robot.tool_orientation;
     let out = match d.links.len() {
         2 => f.visit(
@@ -177,4 +172,3 @@ pub trait ArmVisitor {
         description: &ChainDescription,
     ) -> Self::Output;
 }
-

@@ -37,29 +37,53 @@
 //! - [`Fault::Fatal`]: the hardware cannot go on. The runtime publishes the
 //!   last good state with `FAULT`, writes the safe torque (best effort),
 //!   deactivates the bridge and stops; `nncomp-plant` exits with status 1.
+//!
+//! # Joints
+//!
+//! A bridge is one of `N` joints: [`Bridge<N>`] reads a [`Measured<N>`] and
+//! writes `[f64; N]`, on the stack. `N` defaults to the five-bar's 2, so
+//! `impl Bridge for MyBridge` is a 2-joint bridge; the runtime publishes `N`
+//! as the state's `joint_count` and refuses a command of another count.
+
+use nncomp_core::wire::MAX_JOINTS;
 
 /// Transient faults in a row after which the runtime treats the bridge as
 /// failed (libfranka raises `communication_constraints_violation` after 20
 /// lost packets in a row).
 pub const MAX_TRANSIENT_IN_ROW: u32 = 20;
 
-/// The number of joints of every bridge today: the five-bar's two, which
-/// [`Measured`] and [`Bridge::write`] carry. The runtime publishes it as
-/// the joint state's `joint_count` and refuses a command of another count;
-/// the wire has room for `wire::MAX_JOINTS`.
-pub const JOINT_COUNT: u32 = 2;
+/// `N` as the wire's `joint_count`: what the runtime publishes in every
+/// joint state and the count a command must carry to be judged. A bridge
+/// has 1 to [`MAX_JOINTS`] joints (the five-bar: 2); any other `N`
+/// does not compile where the runtime is built for it:
+///
+/// ```compile_fail
+/// let _ = nncomp_plant::bridge::wire_joint_count::<0>();
+/// ```
+///
+/// ```compile_fail
+/// let _ = nncomp_plant::bridge::wire_joint_count::<9>();
+/// ```
+pub const fn wire_joint_count<const N: usize>() -> u32 {
+    const {
+        assert!(N >= 1, "a bridge has at least one joint");
+        assert!(N <= MAX_JOINTS, "more joints than the wire has slots");
+    };
+    N as u32
+}
 
-/// One reading of the robot at a sample instant, in the contract's units and
-/// signs (docs/CONTRACT.md, "Units, clocks and signs").
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Measured {
+/// One reading of a robot of `N` joints (the five-bar's 2 by default) at a
+/// sample instant, in the contract's units and signs (docs/CONTRACT.md,
+/// "Units, clocks and signs").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured<const N: usize = 2> {
     /// Time of the reading on the bridge's own clock, s since the bridge
     /// started (the simulator: simulated time).
     pub time_s: f64,
-    /// Joint angles in rad.
-    pub q_rad: [f64; 2],
-    /// Joint velocities in rad/s.
-    pub dq_rad_s: [f64; 2],
+    /// Joint angles in rad, one per joint.
+    pub q_rad: [f64; N],
+    /// Joint velocities in rad/s, one per joint.
+    pub dq_rad_s: [f64; N],
     /// Contact force as the force sensor reads it, N.
     pub contact_force_n: f64,
     /// The wrench the surface exerts on the tool, at the tool point, in the
@@ -73,7 +97,23 @@ pub struct Measured {
     pub in_contact: bool,
 }
 
-impl Measured {
+/// By hand, since the standard library has `Default` for arrays of up to
+/// 32 elements only, not for `[f64; N]`: every number 0, no wrench, out of
+/// contact (what the derive gave for the 2-joint reading).
+impl<const N: usize> Default for Measured<N> {
+    fn default() -> Self {
+        Self {
+            time_s: 0.0,
+            q_rad: [0.0; N],
+            dq_rad_s: [0.0; N],
+            contact_force_n: 0.0,
+            wrench: None,
+            in_contact: false,
+        }
+    }
+}
+
+impl<const N: usize> Measured<N> {
     /// Whether every number is finite (the runtime refuses anything else).
     pub fn is_finite(&self) -> bool {
         self.time_s.is_finite()
@@ -106,8 +146,10 @@ pub struct BridgeError {
     pub message: String,
 }
 
-/// The hardware side of the plant (see the module docs).
-pub trait Bridge {
+/// The hardware side of a plant of `N` joints, the five-bar's 2 by default
+/// (see the module docs). `N` is 1 to [`MAX_JOINTS`]
+/// ([`wire_joint_count`]).
+pub trait Bridge<const N: usize = 2> {
     /// A short name for logs and the summary (`sim`, `mock`, `ethercat`).
     fn name(&self) -> &'static str;
 
@@ -129,14 +171,15 @@ pub trait Bridge {
     ///
     /// Real-time: no allocation, no locks, no blocking beyond the device's
     /// own bus cycle, no logging.
-    fn read(&mut self) -> Result<Measured, Fault>;
+    fn read(&mut self) -> Result<Measured<N>, Fault>;
 
-    /// Hold `torque_nm` (N m, the contract's signs) over the next sample.
-    /// The runtime has validated it: finite and within the torque limit. The
+    /// Hold `torque_nm` (N m, the contract's signs, one per joint) over the
+    /// next sample. The runtime has validated it: finite and each joint
+    /// within the torque limit. The
     /// simulator integrates one sample here.
     ///
     /// Real-time, as [`Bridge::read`].
-    fn write(&mut self, torque_nm: [f64; 2]) -> Result<(), Fault>;
+    fn write(&mut self, torque_nm: [f64; N]) -> Result<(), Fault>;
 
     /// Active to inactive: disable the drives (brakes on, if any). The
     /// runtime has written the safe torque just before. Not real-time.

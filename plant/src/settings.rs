@@ -40,14 +40,15 @@ pub enum SafeTorque {
 }
 
 impl SafeTorque {
-    /// The safe torque for the joint velocities `dq` of the last reading,
-    /// with damping `d` N m s/rad. The runtime and the in-process sim both
-    /// use it, so that a lockstep run equals the simulation.
+    /// The safe torque of `N` joints for the joint velocities `dq` of the
+    /// last reading, with damping `d` N m s/rad: 0, or `tau_i = -d q'_i`
+    /// per joint. The runtime and the in-process sim both use it, so that a
+    /// lockstep run equals the simulation. Real-time safe (on the stack).
     #[inline]
-    pub fn torque(self, d: f64, dq: [f64; 2]) -> [f64; 2] {
+    pub fn torque<const N: usize>(self, d: f64, dq: [f64; N]) -> [f64; N] {
         match self {
-            SafeTorque::Zero => [0.0; 2],
-            SafeTorque::Damping => [-dq[0] * d, -dq[1] * d],
+            SafeTorque::Zero => [0.0; N],
+            SafeTorque::Damping => dq.map(|v| -v * d),
         }
     }
 }

@@ -13,19 +13,19 @@ use nncomp_core::rt::clock::monotonic_ns;
 use nncomp_core::wire::{padded, state_flags, Checked, JointState, LAYOUT_VERSION};
 
 use super::{reading_flags, PlantRuntime, RuntimeError, Torque};
-use crate::bridge::{Bridge, Fault, JOINT_COUNT, MAX_TRANSIENT_IN_ROW};
+use crate::bridge::{wire_joint_count, Bridge, Fault, MAX_TRANSIENT_IN_ROW};
 
-impl<B: Bridge> PlantRuntime<B> {
+impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
     /// The safe torque for the state of the last reading (the damping uses
     /// `q'` at the start of the sample).
-    pub(super) fn safe_torque(&self) -> [f64; 2] {
+    pub(super) fn safe_torque(&self) -> [f64; N] {
         self.settings
             .safe_torque
             .torque(self.settings.safe_damping_nm_s, self.last.dq_rad_s)
     }
 
     /// Sets the per-sample flags for a sample that runs `torque`.
-    fn begin_sample(&mut self, torque: Torque) {
+    fn begin_sample(&mut self, torque: Torque<N>) {
         self.flags &= !(state_flags::BRIDGE_ERROR | state_flags::TORQUE_HELD);
         if matches!(torque, Torque::Held(_)) {
             self.flags |= state_flags::TORQUE_HELD;
@@ -36,7 +36,7 @@ impl<B: Bridge> PlantRuntime<B> {
     /// and publishes it. A failed read is followed at once by one sample
     /// with the safe torque, so that the published state is measured and
     /// answers the command.
-    pub(super) fn sample(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+    pub(super) fn sample(&mut self, torque: Torque<N>) -> Result<(), RuntimeError> {
         self.begin_sample(torque);
         let mut torque = torque;
         loop {
@@ -53,7 +53,7 @@ impl<B: Bridge> PlantRuntime<B> {
     /// One period in free-run clocking: as [`Self::sample`], except that a
     /// failed read publishes nothing this period and makes the next period
     /// use the safe torque.
-    pub(super) fn free_run_sample(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+    pub(super) fn free_run_sample(&mut self, torque: Torque<N>) -> Result<(), RuntimeError> {
         self.begin_sample(torque);
         self.write(torque)?;
         if self.read()? {
@@ -67,7 +67,7 @@ impl<B: Bridge> PlantRuntime<B> {
 
     /// Writes `torque` (or the safe torque) to the bridge and counts the
     /// sample's kind. A transient fault writes the safe torque instead.
-    fn write(&mut self, torque: Torque) -> Result<(), RuntimeError> {
+    fn write(&mut self, torque: Torque<N>) -> Result<(), RuntimeError> {
         let tau = match torque {
             Torque::Command(tau) => tau,
             Torque::Held(tau) => {
@@ -155,7 +155,7 @@ impl<B: Bridge> PlantRuntime<B> {
             last_command_sequence: self.last_processed,
             stamp_ns: monotonic_ns(),
             time_s: m.time_s,
-            joint_count: JOINT_COUNT,
+            joint_count: wire_joint_count::<N>(),
             reserved: 0,
             q_rad: padded(m.q_rad),
             dq_rad_s: padded(m.dq_rad_s),

@@ -31,7 +31,7 @@ pub const REPUBLISH_INTERVAL_NS: u64 = 10_000_000;
 /// republication interval.
 const EVENT_WAIT_NS: (u64, u64) = (1_000, REPUBLISH_INTERVAL_NS);
 
-impl<B: Bridge> PlantRuntime<B> {
+impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
     pub(super) fn run_follow(&mut self, stop: &AtomicBool) -> Result<(), RuntimeError> {
         let clock = MonotonicClock;
         let period = self.settings.period_ns;

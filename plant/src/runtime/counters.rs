@@ -31,7 +31,7 @@ pub struct PlantCounters {
     pub commands_rejected_version: u64,
     /// Refused: sequence too far ahead (`wire::MAX_SEQUENCE_STEP`).
     pub commands_rejected_sequence: u64,
-    /// Refused: `joint_count` is not the plant's (`bridge::JOINT_COUNT`).
+    /// Refused: `joint_count` is not the plant's `N` (its bridge's joints).
     pub commands_rejected_joint_count: u64,
     /// Ignored: sent by another publisher than the paired controller's
     /// (not counted in `commands_received`). The newest of them, judged

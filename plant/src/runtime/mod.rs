@@ -16,7 +16,9 @@
 //! counts it, runs the watchdog, chooses the torque (the command's, the
 //! held one or the safe torque), hands it to [`Bridge::write`], takes the
 //! new state from [`Bridge::read`] and publishes it with its flags. Nothing
-//! here knows whether the bridge is a simulation.
+//! here knows whether the bridge is a simulation, nor how many joints it
+//! has: the runtime is generic over the joint count `N` of its
+//! [`Bridge<N>`] (the five-bar's 2 by default), on fixed-size arrays.
 
 mod bridge_io;
 mod clocking;
@@ -31,7 +33,7 @@ use nncomp_core::rt::clock::MonotonicClock;
 use nncomp_core::transport::{LivenessProbe, Origin, PlantPorts, TransportError};
 use nncomp_core::wire::{command_flags, state_flags, TorqueCommand};
 
-use crate::bridge::{Bridge, BridgeError, Fault, Measured, JOINT_COUNT};
+use crate::bridge::{wire_joint_count, Bridge, BridgeError, Fault, Measured};
 use crate::settings::{Clocking, RuntimeSettings};
 
 pub use clocking::REPUBLISH_INTERVAL_NS;
@@ -62,14 +64,16 @@ pub enum RuntimeError {
     },
 }
 
-/// The plant-side runtime around bridge `B` (see the module docs).
-pub struct PlantRuntime<B: Bridge> {
+/// The plant-side runtime around bridge `B` of `N` joints (see the module
+/// docs); `N` is 1 to [`MAX_JOINTS`](nncomp_core::wire::MAX_JOINTS) and
+/// defaults to the five-bar's 2.
+pub struct PlantRuntime<B: Bridge<N>, const N: usize = 2> {
     bridge: B,
     ports: PlantPorts,
     settings: RuntimeSettings,
     counters: PlantCounters,
     /// The last good reading: what is published.
-    last: Measured,
+    last: Measured<N>,
     /// Sequence of the last state published.
     sequence: u64,
     /// The staleness reference: the sequence of the last command applied
@@ -84,8 +88,8 @@ pub struct PlantRuntime<B: Bridge> {
     /// bridge, contact).
     flags: u16,
     /// Free-run: the torque of the last verdict, held until the next one.
-    held: Torque,
-    watchdog: Watchdog,
+    held: Torque<N>,
+    watchdog: Watchdog<N>,
     pairing: Pairing<Origin>,
     /// Answers whether a silent paired controller's node is alive, from a
     /// thread of its own.
@@ -107,14 +111,18 @@ pub struct PlantRuntime<B: Bridge> {
     last_joint_count_warning_ns: Option<u64>,
 }
 
-impl<B: Bridge> PlantRuntime<B> {
+impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
     /// Configures and activates `bridge` and takes its first reading, the
-    /// initial state. Not real-time.
+    /// initial state. Not real-time. A joint count `N` outside 1 to
+    /// [`MAX_JOINTS`](nncomp_core::wire::MAX_JOINTS) does not compile
+    /// ([`wire_joint_count`]).
     pub fn new(
         mut bridge: B,
         ports: PlantPorts,
         settings: RuntimeSettings,
     ) -> Result<Self, RuntimeError> {
+        // Instantiated for N here: N outside 1..=MAX_JOINTS fails the build.
+        wire_joint_count::<N>();
         bridge.configure()?;
         bridge.activate()?;
         let last = match bridge.read() {
@@ -159,7 +167,7 @@ impl<B: Bridge> PlantRuntime<B> {
     }
 
     /// The last good reading (the state published last).
-    pub fn last_reading(&self) -> &Measured {
+    pub fn last_reading(&self) -> &Measured<N> {
         &self.last
     }
 
@@ -186,7 +194,7 @@ impl<B: Bridge> PlantRuntime<B> {
     /// Pairing, then validation and counting of one command received at
     /// `now_ns`: the torque to apply, or `None` for a foreign command
     /// (ignored: not answered, no sample).
-    fn judge(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Option<Torque> {
+    fn judge(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Option<Torque<N>> {
         let counters = &mut self.counters;
         let admission = self.pairing.admit(origin, now_ns, &mut self.probe, || {
             counters.liveness_checks += 1
@@ -205,7 +213,7 @@ impl<B: Bridge> PlantRuntime<B> {
     /// controller. When its node is gone the plant unpairs and judges the
     /// newest foreign command received meanwhile: the torque of its
     /// sample, if there is one. Real-time safe (atomics only).
-    fn after_liveness_answer(&mut self, now_ns: u64) -> Option<Torque> {
+    fn after_liveness_answer(&mut self, now_ns: u64) -> Option<Torque<N>> {
         match self.pairing.poll(&self.probe) {
             Answer::None => None,
             Answer::Alive => {
@@ -227,7 +235,7 @@ impl<B: Bridge> PlantRuntime<B> {
 
     /// Validates and counts a command of the paired controller (or of any
     /// sender while unpaired); returns the torque of its sample.
-    fn judge_admitted(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Torque {
+    fn judge_admitted(&mut self, cmd: &TorqueCommand, origin: Origin, now_ns: u64) -> Torque<N> {
         self.counters.commands_received += 1;
         let paired = self.pairing.paired().is_some();
         let window = if paired {
@@ -235,7 +243,7 @@ impl<B: Bridge> PlantRuntime<B> {
         } else {
             SequenceWindow::unpaired(self.reference, now_ns)
         };
-        let verdict = validate(cmd, window, &self.settings);
+        let verdict = validate::<N>(cmd, window, &self.settings);
         self.flags &= !(state_flags::COMMAND_REJECTED | state_flags::TORQUE_SATURATED);
         if verdict.is_processed() {
             self.last_processed = self.last_processed.max(cmd.sequence);
@@ -357,11 +365,12 @@ impl<B: Bridge> PlantRuntime<B> {
             .is_none_or(|t| now_ns.saturating_sub(t) >= WARN_INTERVAL_NS);
         if due {
             self.last_joint_count_warning_ns = Some(now_ns);
+            let plant_joint_count = wire_joint_count::<N>();
             tracing::warn!(
                 command_joint_count = joint_count,
-                plant_joint_count = JOINT_COUNT,
+                plant_joint_count,
                 total = self.counters.commands_rejected_joint_count,
-                "refused a command for {joint_count} joints: this plant has {JOINT_COUNT} \
+                "refused a command for {joint_count} joints: this plant has {plant_joint_count} \
                  (docs/CONTRACT.md \"Command validation\")"
             );
         }
@@ -369,7 +378,7 @@ impl<B: Bridge> PlantRuntime<B> {
 
     /// The torque of a sample at `now_ns` after the watchdog time: the
     /// hold stage's, then (tripping once) the safe torque.
-    fn silence_torque(&mut self, now_ns: u64) -> Torque {
+    fn silence_torque(&mut self, now_ns: u64) -> Torque<N> {
         match self.watchdog.silence(now_ns) {
             Silence::Hold(tau) => {
                 self.counters.held_longest = self
@@ -396,7 +405,7 @@ impl<B: Bridge> PlantRuntime<B> {
 }
 
 /// The flags a reading sets by itself: `IN_CONTACT` and `WRENCH_VALID`.
-fn reading_flags(m: &Measured) -> u16 {
+fn reading_flags<const N: usize>(m: &Measured<N>) -> u16 {
     let mut flags = 0;
     if m.in_contact {
         flags |= state_flags::IN_CONTACT;

@@ -18,20 +18,20 @@
 
 use crate::settings::{Clocking, RuntimeSettings};
 
-/// What a sample after the watchdog time runs.
+/// What a sample after the watchdog time runs, for a plant of `N` joints.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Silence {
-    /// The hold stage: the last applied command's torque, N m.
-    Hold([f64; 2]),
+pub enum Silence<const N: usize = 2> {
+    /// The hold stage: the last applied command's torque, N m per joint.
+    Hold([f64; N]),
     /// The watchdog trips with this sample: the safe torque from now on.
     Trip,
     /// Tripped earlier: the safe torque.
     Safe,
 }
 
-/// The watchdog of one plant (see the module docs).
+/// The watchdog of one plant of `N` joints (see the module docs).
 #[derive(Debug, Clone)]
-pub struct Watchdog {
+pub struct Watchdog<const N: usize = 2> {
     /// `W T`, ns; 0 = off.
     watchdog_ns: u64,
     /// `H T`, ns.
@@ -47,13 +47,13 @@ pub struct Watchdog {
     disarmed: bool,
     /// The last command judged was applied: its torque, what the hold
     /// stage keeps.
-    hold_torque: Option<[f64; 2]>,
+    hold_torque: Option<[f64; N]>,
     tripped: bool,
     /// Samples of the current hold stage.
     held: u64,
 }
 
-impl Watchdog {
+impl<const N: usize> Watchdog<N> {
     /// The watchdog of `settings` (`watchdog_periods`, `hold_last_periods`,
     /// `period_ns`, `clocking`).
     pub fn new(settings: &RuntimeSettings) -> Self {
@@ -101,7 +101,7 @@ impl Watchdog {
     /// watchdog (a follow plant leaves it disarmed for a `no_deadline`
     /// sender), ends a hold stage and clears a trip. Returns whether a trip
     /// was cleared.
-    pub fn applied(&mut self, now_ns: u64, tau: [f64; 2], no_deadline: bool) -> bool {
+    pub fn applied(&mut self, now_ns: u64, tau: [f64; N], no_deadline: bool) -> bool {
         self.last_applied_ns = now_ns;
         self.fed_once = true;
         self.disarmed = no_deadline && self.honours_no_deadline;
@@ -127,7 +127,7 @@ impl Watchdog {
     /// What a sample at `now_ns` runs once [`Self::expired`]: the held
     /// torque while `now - t_a <= (W + H) T` and the last command judged
     /// was applied, then one [`Silence::Trip`], then [`Silence::Safe`].
-    pub fn silence(&mut self, now_ns: u64) -> Silence {
+    pub fn silence(&mut self, now_ns: u64) -> Silence<N> {
         if self.tripped {
             return Silence::Safe;
         }
