@@ -99,7 +99,7 @@ fn bench_six_joint_cycle(c: &mut Criterion) {
     let mut ur5 = nncomp::arm_loop::ur5_on_a_table(
         &config.controller,
         &config.run,
-        nncomp::arm_loop::PlanePath::Circle,
+        nncomp::trajectory::PathShape::Circle,
         0.05,
         10.0,
     )
@@ -115,10 +115,10 @@ fn bench_six_joint_cycle(c: &mut Criterion) {
         dq: s.dq,
         lambda: s.lambda,
     };
-    let desired = ur5.desired.at(s.t_s);
+    let desired = nncomp::plane_motion::DesiredMotion::at(&ur5.controller.motion, s.t_s);
     c.bench_function("ur5_control_cycle_with_nn", |b| {
         b.iter_batched_ref(
-            || ur5.law.clone(),
+            || ur5.controller.law.clone(),
             |law| {
                 black_box(
                     law.update(black_box(&meas), black_box(&desired))

@@ -2,124 +2,51 @@
 //! paper's law (eqs. 24-41) for `N` joints behind `[robot] model =
 //! "urdf"` in `nncomp sim` (docs/ROBOTS.md).
 //!
-//! The true robot is the URDF's chain ([`SerialChain`]: CRBA, RNEA) on the
-//! rigid plane, integrated by the same constrained RK4 with projection as
-//! the five-bar (`nncomp_plant::sim::integrator`, eqs. 1-6), or against a
-//! compliant plane (`nncomp_plant::sim::compliant`), read through the
-//! five-bar's sensor models (`nncomp_plant::sim::sensors`); the law's
-//! kinematics are exact ([`ConstrainedArm`]: `Phi = n . (p - point)`, the
-//! free coordinates of `core/src/model/constrained_arm.rs`), and its
-//! nominal dynamics are the same chain with every link's mass and inertia
-//! scaled (`[controller] nominal_inertia_scale`; 0.7 in the presets: 30%
-//! light, the way the paper's Case 1 errs). The desired motion
-//! ([`PlaneSine`]) runs the first free coordinates (the position along
-//! the line, or along `e1` and `e2` in a plane) as the paper's sine, a
-//! circle or waypoints, holds the others (the orientation) where the robot
-//! starts, and presses with the force profile of `[trajectory]`.
+//! The loop joins the two values the daemons run, without the transport:
+//! the plant's [`ArmSim`] (the URDF's chain, CRBA and RNEA, on the rigid
+//! plane by the five-bar's constrained RK4 with projection, eqs. 1-6, or
+//! on a compliant plane, read by the five-bar's sensor models) and the
+//! controller's [`ArmCycle`] (the law with exact kinematics, `Phi = n . (p
+//! - point)`, and the nominal chain with every link's mass and inertia
+//! scaled by `[controller] nominal_inertia_scale`, 0.7 in the presets: 30%
+//! light, the way the paper's Case 1 errs). The plant's reading goes to
+//! the controller as the joint state its runtime would publish, and the
+//! controller's tracker summarises the run, so a lockstep run through the
+//! two processes gives the same numbers to the last bit. The desired
+//! motion (`nncomp_core::plane_motion::PlaneMotion`) runs the first free
+//! coordinates as the paper's sine, a circle or waypoints about the home's,
+//! holds the others (the orientation), and presses with the force profile
+//! of `[trajectory]`.
 
 use nalgebra::SVector;
 
 use nncomp_controller::build;
-use nncomp_controller::control_law::{ControlLaw, ControlOutput, Measurement};
+use nncomp_controller::control_law::{ControlOutput, Measurement};
+use nncomp_controller::cycle_law::ArmCycle;
+use nncomp_controller::phases::Phase;
 use nncomp_controller::settings::ControllerConfig;
-use nncomp_core::model::chain::{ChainDescription, SerialChain};
-use nncomp_core::model::constrained_arm::{ConstrainedArm, ConstrainedArmError};
-use nncomp_core::model::ConstraintKinematics;
-use nncomp_core::settings::{ConfigError, RobotConfig, RunConfig, ToolOrientation};
-use nncomp_core::trajectory::Desired;
-use nncomp_core::trajectory::{PathShape, SineTrajectory};
-use nncomp_plant::sim::compliant::CompliantPlant;
-use nncomp_plant::sim::contact::{ContactConfig, ContactModel};
-use nncomp_plant::sim::integrator::{ConstrainedPlant, PlantFault, PlantState};
-use nncomp_plant::sim::sensors::{ForceSensor, SensorConfig, Sensors};
+use nncomp_controller::tracking::{Summary, Tracker};
+use nncomp_core::arm_setup::{check_arm, with_arm, ArmVisitor};
+use nncomp_core::model::chain::ChainDescription;
+use nncomp_core::model::constrained_arm::ConstrainedArm;
+use nncomp_core::plane_motion::DesiredMotion;
+use nncomp_core::settings::{ConfigError, RunConfig};
+use nncomp_core::trajectory::{Desired, PathShape, SineTrajectory};
+use nncomp_plant::settings::SafeTorque;
+use nncomp_plant::sim::arm::ArmSim;
+
+pub use nncomp_plant::sim::arm::{ArmPlant, ArmPlantConfig, ArmWall, CompliantArm};
 
 use crate::experiment::Config;
 use crate::sim::SimError;
 
-/// The true arm on the rigid plane.
-pub type ArmPlant<const N: usize, const P: usize> =
-    ConstrainedPlant<SerialChain<N>, ConstrainedArm<N, P>, N, 1, P>;
-
-/// The law: a nominal chain, the exact kinematics.
-pub type ArmLaw<const N: usize, const P: usize> =
-    ControlLaw<SerialChain<N>, ConstrainedArm<N, P>, N, 1, P>;
-
-/// The path of the first free coordinates on the plane.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlanePath {
-    /// `r_pd,1(t) = start_1 - amplitude sin(2 pi f t)`: the paper's sine
-    /// (eq. 55) about where the robot starts.
-    Sine,
-    /// A circle of radius `amplitude` through the start, counter-clockwise
-    /// in the first two free coordinates (`P >= 2`): `r_pd,1 = start_1 -
-    /// a + a cos(2 pi f t)`, `r_pd,2 = start_2 + a sin(2 pi f t)`.
-    Circle,
-}
-
-/// The desired motion on the plane: the first free coordinates along
-/// `path` (or the waypoints of `trajectory`), every other free coordinate
-/// (the orientation) held at its start, and `lambda_d` the force profile
-/// of `trajectory`, positive pressing (docs/CONTRACT.md).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlaneSine<const P: usize> {
-    /// The free coordinates at the start (m, and rad for angles).
-    pub start: SVector<f64, P>,
-    /// The path.
-    pub path: PlanePath,
-    /// `[trajectory]`: `amplitude_m` (the sine's amplitude or the circle's
-    /// radius, m), `frequency_hz`, the force profile (`force_at`), and the
-    /// waypoints, whose `r_pd_m` is here the displacement from the start
-    /// along the first free coordinate (`offset_m` is not read).
-    pub trajectory: SineTrajectory,
-}
-
-impl<const P: usize> PlaneSine<P> {
-    /// The desired position, velocity, acceleration and force at `t_s`.
-    /// Allocation-free.
-    pub fn at(&self, t_s: f64) -> Desired<P, 1> {
-        let t = &self.trajectory;
-        let w = 2.0 * std::f64::consts::PI * t.frequency_hz;
-        let a = t.amplitude_m;
-        let (sin, cos) = (w * t_s).sin_cos();
-        let mut d = Desired {
-            r_pd: self.start,
-            dr_pd: SVector::zeros(),
-            ddr_pd: SVector::zeros(),
-            lambda_d: SVector::repeat(t.force_at(t_s)),
-        };
-        if let Some(spline) = &t.waypoints {
-            let (r, dr, ddr) = spline.eval(t_s);
-            d.r_pd[0] += r;
-            d.dr_pd[0] = dr;
-            d.ddr_pd[0] = ddr;
-            return d;
-        }
-        match self.path {
-            PlanePath::Sine => {
-                d.r_pd[0] -= a * sin;
-                d.dr_pd[0] = -a * w * cos;
-                d.ddr_pd[0] = a * w * w * sin;
-            }
-            PlanePath::Circle if P >= 2 => {
-                d.r_pd[0] += a * (cos - 1.0);
-                d.dr_pd[0] = -a * w * sin;
-                d.ddr_pd[0] = -a * w * w * cos;
-                d.r_pd[1] += a * sin;
-                d.dr_pd[1] = a * w * cos;
-                d.ddr_pd[1] = -a * w * w * sin;
-            }
-            PlanePath::Circle => {}
-        }
-        d
-    }
-}
-
 /// Why an arm loop could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum ArmSetupError {
-    /// The chain and the surface do not make a square `[J; P]`.
+    /// The chain and the surface do not make a square `[J; P]`, or the
+    /// start is not reachable.
     #[error("{0}")]
-    Arm(#[from] ConstrainedArmError),
+    Arm(#[from] nncomp_core::model::constrained_arm::ConstrainedArmError),
     /// The chain could not be built.
     #[error("{0}")]
     Chain(#[from] nncomp_core::model::chain::ChainError),
@@ -132,11 +59,13 @@ pub struct ArmStep<const N: usize, const P: usize> {
     pub meas: Measurement<N, 1>,
     /// What was desired.
     pub desired: Desired<P, 1>,
-    /// What the law computed (and the plant applied).
+    /// What the law computed.
     pub out: ControlOutput<N, 1, P>,
 }
 
-/// The errors of a run over its window, RMS.
+/// The errors of a run over its window, RMS: what `nncomp sim` prints for
+/// a URDF arm (the controller daemon's summary has the same keys among its
+/// own).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ArmSummary {
     /// Samples run.
@@ -160,196 +89,130 @@ pub struct ArmSummary {
     pub contacts_lost: u32,
 }
 
-/// The true arm against the configured plane (`[plant.contact] model`).
-#[derive(Debug, Clone)]
-pub enum ArmWall<const N: usize, const P: usize> {
-    /// The rigid, bilateral plane (eqs. 2-6), with projection.
-    Rigid(ArmPlant<N, P>),
-    /// A compliant, unilateral plane (`nncomp_plant::sim::compliant`).
-    Compliant(CompliantArm<N, P>),
-}
-
-/// The true arm against a compliant plane.
-pub type CompliantArm<const N: usize, const P: usize> =
-    CompliantPlant<SerialChain<N>, ConstrainedArm<N, P>, N, P>;
-
-impl<const N: usize, const P: usize> ArmWall<N, P> {
-    /// The true state at the current sample instant.
-    pub fn state(&self) -> &PlantState<N, 1> {
-        match self {
-            Self::Rigid(p) => p.state(),
-            Self::Compliant(p) => p.state(),
-        }
-    }
-
-    /// Advances one sample under the held torque `u`. Real-time safe.
-    pub fn step(&mut self, u: &SVector<f64, N>) -> Result<&PlantState<N, 1>, PlantFault> {
-        match self {
-            Self::Rigid(p) => p.step(u),
-            Self::Compliant(p) => p.step(u),
-        }
-    }
-}
-
-/// What the plant side of an arm loop takes of `[plant]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmPlantConfig {
-    /// RK4 steps per sample on the rigid plane.
-    pub substeps: u32,
-    /// The start off the plane along its normal, m (compliant plane).
-    pub initial_gap_m: f64,
-    /// The plane's model and its law (`[plant.contact]`).
-    pub contact: ContactConfig,
-    /// The sensor models (`[plant.sensors]`).
-    pub sensors: SensorConfig,
-}
-
-impl ArmPlantConfig {
-    /// The rigid plane with `substeps` RK4 steps, exact sensors.
-    pub fn rigid(substeps: u32) -> Self {
+impl ArmSummary {
+    /// The arm's numbers of a tracker's summary (one built with
+    /// [`Tracker::for_arm`]).
+    pub fn of(s: &Summary) -> Self {
+        let arm = s.arm.expect("an arm's tracker");
         Self {
-            substeps,
-            initial_gap_m: 0.0,
-            contact: ContactConfig::default(),
-            sensors: SensorConfig::default(),
+            cycles: s.cycles,
+            position_error_rms_m: s.position_error_rms_m,
+            task_error_rms: arm.task_error_rms,
+            force_error_rms_n: s.force_error_rms_n,
+            force_min_n: arm.force_min_n,
+            torque_max_nm: arm.torque_max_nm,
+            contacts_made: s.contacts_made,
+            contacts_lost: s.contacts_lost,
         }
     }
 }
 
-/// A URDF arm on a plane under the law, in one process.
+/// A URDF arm on a plane under the law, in one process: the plant's
+/// [`ArmSim`] and the controller's [`ArmCycle`], the same values the two
+/// daemons run, joined by the joint state the plant's runtime would
+/// publish.
 #[derive(Debug, Clone)]
 pub struct ArmLoop<const N: usize, const P: usize> {
-    /// The true robot against the plane.
-    pub plant: ArmWall<N, P>,
-    /// What the plant's sensors read of it.
-    pub sensors: Sensors<N>,
-    /// The controller.
-    pub law: ArmLaw<N, P>,
-    /// The desired motion.
-    pub desired: PlaneSine<P>,
+    /// The true robot against the plane, and its sensors.
+    pub plant: ArmSim<N, P>,
+    /// The controller: the law and its desired motion.
+    pub controller: ArmCycle<N, P>,
     /// The sample period, s.
     sample_period_s: f64,
-    /// What the force sensor reads (`[plant.sensors] force_sensor`).
-    force_sensor: ForceSensor,
-    /// The arm's exact kinematics: the plant's, for the wrench at the
-    /// tool, and the controller's, to project it on the normal.
-    arm: ConstrainedArm<N, P>,
+    /// The plant's safe torque, applied while the contact is released (a
+    /// disabled command), and its damping, N m s/rad.
+    safe_torque: (SafeTorque, f64),
 }
 
 impl<const N: usize, const P: usize> ArmLoop<N, P> {
     /// `arm` (its true chain), started at rest at its home (moved
     /// `plant.initial_gap_m` off the plane, and projected on the plane when
-    /// it is rigid), under the law of `controller` with the
-    /// nominal model `nominal` (the chain with inertias scaled, say),
-    /// sampled as `run` says, against the plane and with the sensors of
-    /// `plant`; `path` as `trajectory` says ([`PlaneSine`]). Set-up only.
-    #[allow(clippy::too_many_arguments)]
+    /// it is rigid), under the law of `controller` with the nominal model
+    /// `nominal` (the chain with inertias scaled, say), sampled as `run`
+    /// says, against the plane and with the sensors of `plant`, along
+    /// `trajectory` (its path: the sine, the circle or the waypoints) about
+    /// the home's free coordinates. Set-up only.
     pub fn new(
         arm: ConstrainedArm<N, P>,
         nominal: &ChainDescription,
         controller: &ControllerConfig,
         run: &RunConfig,
         plant: &ArmPlantConfig,
-        path: PlanePath,
         trajectory: &SineTrajectory,
     ) -> Result<Self, ArmSetupError> {
-        let arm = arm.with_home_off_surface(plant.initial_gap_m)?;
-        let truth = *arm.chain();
         let period = run.sample_period_s;
-        let wall = match plant.contact.model {
-            ContactModel::Rigid => ArmWall::Rigid(ConstrainedPlant::new(
-                truth,
-                arm,
-                period,
-                plant.substeps,
-                arm.home(),
-            )),
-            ContactModel::Compliant => ArmWall::Compliant(CompliantPlant::new(
-                truth,
-                arm,
-                plant.contact.law(),
-                period,
-                plant.contact.substeps,
-                arm.home(),
-            )),
-        };
-        let start = arm.task_position(&wall.state().q);
-        let law = build::law_for(controller, SerialChain::<N>::new(nominal)?, arm, run);
         Ok(Self {
-            plant: wall,
-            sensors: Sensors::new(plant.sensors, period),
-            law,
-            desired: PlaneSine {
-                start,
-                path,
-                trajectory: trajectory.clone(),
-            },
+            plant: ArmSim::new(arm, plant, period)?,
+            controller: build::arm_cycle(controller, nominal, arm, run, trajectory)?,
             sample_period_s: period,
-            force_sensor: plant.sensors.force_sensor,
-            arm,
+            safe_torque: {
+                let p = nncomp_plant::settings::PlantConfig::default();
+                (p.safe_torque, p.safe_damping_nm_s)
+            },
         })
     }
 
-    /// One sample: read the plant's sensors at `t_k`, run the law,
-    /// integrate one sample under the torque held. Allocation-free.
+    /// The plant's safe torque `kind` with `damping_nm_s` (`[plant]
+    /// safe_torque`, `safe_damping_nm_s`), applied while released.
+    pub fn with_safe_torque(mut self, kind: SafeTorque, damping_nm_s: f64) -> Self {
+        self.safe_torque = (kind, damping_nm_s);
+        self
+    }
+
+    /// One sample: read the plant's sensors at `t_k`, hand the reading on
+    /// as the joint state, run the law, integrate one sample under the
+    /// torque held (the plant's safe torque once released, as the runtime
+    /// applies a disabled command). Allocation-free.
     pub fn step(&mut self) -> Result<ArmStep<N, P>, SimError> {
-        let s = *self.plant.state();
-        let reading = self.sensors.read(&s);
-        let lambda = match self.force_sensor {
-            ForceSensor::Normal => reading.contact_force_n,
-            ForceSensor::SixAxis => {
-                let wrench = self
-                    .sensors
-                    .read_wrench(&self.arm.tool_wrench(&s.q, s.lambda[0]));
-                self.arm.normal_force(&reading.q, &wrench)
-            }
-        };
-        let meas = Measurement {
-            t_s: s.t_s,
-            q: reading.q,
-            dq: reading.dq,
-            lambda: SVector::<f64, 1>::new(lambda),
-        };
-        let desired = self.desired.at(meas.t_s);
-        let out = self.law.update(&meas, &desired)?;
-        self.plant.step(&out.u)?;
+        let m = self.plant.measure();
+        let state = m.joint_state(m.flags(), 0, 0, 0);
+        let meas = self.controller.measurement(&state);
+        let desired = self.controller.motion.at(meas.t_s);
+        let out = self.controller.update(&meas, &desired)?;
+        if out.phase == Phase::Released {
+            let (kind, damping) = self.safe_torque;
+            let tau = kind.torque(damping, m.dq_rad_s);
+            self.plant.step(&SVector::<f64, N>::from(tau))?;
+        } else {
+            self.plant.step(&out.u)?;
+        }
         Ok(ArmStep { meas, desired, out })
+    }
+
+    /// Runs `duration_s` and summarises the errors over
+    /// `[window_from_s, duration_s]` with the controller's tracker, the
+    /// daemon's code.
+    pub fn run_summary(
+        &mut self,
+        preset: &str,
+        run: &RunConfig,
+        window_from_s: f64,
+    ) -> Result<Summary, SimError> {
+        use nncomp_controller::cycle_law::CycleLaw;
+        let cycles = run.cycle_count();
+        let mut tracker: Tracker =
+            self.controller
+                .tracker(window_from_s, self.sample_period_s, cycles, false);
+        for _ in 0..cycles {
+            let step = self.step()?;
+            tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
+        }
+        self.controller.check_contact_made()?;
+        Ok(tracker
+            .finish(preset, run, cycles, &self.controller.tally())
+            .summary)
     }
 
     /// Runs `duration_s` and summarises the errors over
     /// `[window_from_s, duration_s]`.
     pub fn run(&mut self, duration_s: f64, window_from_s: f64) -> Result<ArmSummary, SimError> {
-        let cycles = (duration_s / self.sample_period_s).round() as u64;
-        let (mut n, mut pos, mut task, mut force) = (0u64, 0.0, 0.0, 0.0);
-        let (mut force_min, mut torque_max) = (f64::INFINITY, 0.0f64);
-        for _ in 0..cycles {
-            let step = self.step()?;
-            torque_max = torque_max.max(step.out.u.amax());
-            if step.meas.t_s < window_from_s {
-                continue;
-            }
-            let e = step.out.r_p - step.desired.r_pd;
-            let f = step.meas.lambda[0] - step.desired.lambda_d[0];
-            n += 1;
-            pos += e[0] * e[0];
-            if self.desired.path == PlanePath::Circle && P >= 2 {
-                pos += e[1] * e[1];
-            }
-            task += e.norm_squared();
-            force += f * f;
-            force_min = force_min.min(step.meas.lambda[0]);
-        }
-        let rms = |sum: f64| (sum / n.max(1) as f64).sqrt();
-        Ok(ArmSummary {
-            cycles,
-            position_error_rms_m: rms(pos),
-            task_error_rms: rms(task),
-            force_error_rms_n: rms(force),
-            force_min_n: force_min,
-            torque_max_nm: torque_max,
-            contacts_made: self.law.phases().map_or(1, |p| p.contacts_made()),
-            contacts_lost: self.law.phases().map_or(0, |p| p.contacts_lost()),
-        })
+        let run = RunConfig {
+            duration_s,
+            sample_period_s: self.sample_period_s,
+            ..RunConfig::default()
+        };
+        self.run_summary("", &run, window_from_s)
+            .map(|s| ArmSummary::of(&s))
     }
 }
 
@@ -389,7 +252,7 @@ pub fn ur5_urdf() -> Option<std::path::PathBuf> {
 pub fn ur5_on_a_table(
     controller: &ControllerConfig,
     run: &RunConfig,
-    path: PlanePath,
+    path: PathShape,
     amplitude_m: f64,
     force_n: f64,
 ) -> Result<ArmLoop<6, 5>, String> {
@@ -399,13 +262,14 @@ pub fn ur5_on_a_table(
     let model = UrdfModel::parse(text, &UrdfOptions::new("tool0")).map_err(|e| e.to_string())?;
     let d = model.description;
     let home = SVector::<f64, 6>::from([0.4, -1.2, 1.6, -1.9, -1.5, 0.3]);
-    let probe = SerialChain::<6>::new(&d).map_err(|e| e.to_string())?;
+    let probe = nncomp_core::model::chain::SerialChain::<6>::new(&d).map_err(|e| e.to_string())?;
     let plane = Plane {
         point: probe.tool_placement(&home).translation,
         normal: nalgebra::Vector3::z(),
     };
     let arm = ConstrainedArm::<6, 5>::spatial(&d, plane, home).map_err(|e| e.to_string())?;
     let trajectory = SineTrajectory {
+        path,
         amplitude_m,
         frequency_hz: 0.25,
         force_n,
@@ -417,7 +281,6 @@ pub fn ur5_on_a_table(
         controller,
         run,
         &ArmPlantConfig::rigid(2),
-        path,
         &trajectory,
     )
     .map_err(|e| e.to_string())
@@ -443,254 +306,80 @@ pub struct ArmRun {
     pub summary: ArmSummary,
 }
 
-/// A `[robot] model = "urdf"` configuration's error with its key.
-fn bad(key: &'static str, value: impl std::fmt::Display, expected: String) -> ConfigError {
-    ConfigError::OutOfRange {
-        key,
-        value: value.to_string(),
-        expected,
-    }
-}
-
-/// The chain of `[robot]` (`model = "urdf"`), with its gravity; errors name
-/// the key. Set-up only.
-fn urdf_chain(robot: &RobotConfig) -> Result<(ChainDescription, Vec<String>), ConfigError> {
-    use nncomp_core::model::urdf::{UrdfModel, UrdfOptions};
-    if robot.tool_link.is_empty() {
-        return Err(bad(
-            "robot.tool_link",
-            "\"\"",
-            "must name the link that carries the tool".into(),
-        ));
-    }
-    let mut options = UrdfOptions::new(robot.tool_link.clone());
-    if !robot.base_link.is_empty() {
-        options = options.with_base_link(robot.base_link.clone());
-    }
-    options.tool_offset_m = robot.tool_offset_m;
-    let g = robot.gravity_m_s2.unwrap_or([0.0, 0.0, -9.81]);
-    if !g
-        .iter()
-        .chain(robot.tool_offset_m.iter())
-        .all(|v| v.is_finite())
-    {
-        return Err(bad(
-            "robot.gravity_m_s2",
-            format!("{g:?}"),
-            "and robot.tool_offset_m must be finite".into(),
-        ));
-    }
-    options.gravity_m_s2 = g;
-    let not_loaded = |why: String| {
-        bad(
-            "robot.urdf",
-            format!("{:?}", robot.urdf),
-            format!("does not load: {why}"),
-        )
-    };
-    let model = match robot.urdf.strip_prefix(nncomp_core::cli::BUILTIN_ROBOT) {
-        Some(name) => {
-            let text = nncomp_core::cli::builtin_robot(name).ok_or_else(|| {
-                not_loaded(format!(
-                    "no robot `{name}` is built in (built in: {})",
-                    nncomp_core::cli::builtin_robot_names()
-                ))
-            })?;
-            UrdfModel::parse(text, &options)
-        }
-        None => UrdfModel::from_file(std::path::Path::new(&robot.urdf), &options),
-    }
-    .map_err(|e| not_loaded(e.to_string()))?;
-    let names = model.joint_names();
-    if robot.home_q_rad.len() != names.len() || !robot.home_q_rad.iter().all(|v| v.is_finite()) {
-        return Err(bad(
-            "robot.home_q_rad",
-            format!("{:?}", robot.home_q_rad),
-            format!(
-                "must be {} finite joint values, one per joint from base to tool ({})",
-                names.len(),
-                names.join(", ")
-            ),
-        ));
-    }
-    Ok((model.description, names))
-}
-
 /// The movable joints of `[robot]`'s URDF chain, base to tool; errors name
 /// the key. Set-up only.
-pub fn urdf_joint_names(robot: &RobotConfig) -> Result<Vec<String>, ConfigError> {
-    urdf_chain(robot).map(|(_, names)| names)
-}
-
-/// Runs `f` on the arm of `config` built at its joint count: a planar arm
-/// of 2 or 3 joints on the `[surface]` line, a spatial arm of 6 on the
-/// plane; refuses other counts with the reason.
-fn with_arm<R>(
-    config: &Config,
-    f: impl ArmVisitor<Output = R>,
-) -> Result<(R, Vec<String>), ConfigError> {
-    use nncomp_core::model::constrained_arm::ArmCase;
-    let (d, names) = urdf_chain(&config.robot)?;
-    let plane = config.surface.plane()?;
-    let home = &config.robot.home_q_rad;
-    let arm_error = |e: ConstrainedArmError| {
-        bad(
-            "robot.urdf",
-            format!("{:?}", config.robot.urdf),
-            e.to_string(),
-        )
-    };
-    let orientation = config.robot.tool_orientation;
-    let out = match d.links.len() {
-        2 => f.visit(
-            ConstrainedArm::<2, 1>::planar(&d, plane.planar()?, SVector::from_column_slice(home))
-                .map_err(arm_error)?,
-            &d,
-        ),
-        3 => f.visit(
-            oriented(
-                ConstrainedArm::<3, 2>::planar(
-                    &d,
-                    plane.planar()?,
-                    SVector::from_column_slice(home),
-                ),
-                orientation,
-            )
-            .map_err(arm_error)?,
-            &d,
-        ),
-        6 => f.visit(
-            oriented(
-                ConstrainedArm::<6, 5>::spatial(&d, plane, SVector::from_column_slice(home)),
-                orientation,
-            )
-            .map_err(arm_error)?,
-            &d,
-        ),
-        n => {
-            let why = ArmCase::Spatial
-                .task_dimension(n)
-                .err()
-                .map(|e| e.to_string())
-                .unwrap_or_default();
-            return Err(bad(
-                "robot.urdf",
-                format!("{:?}", config.robot.urdf),
-                format!("has {n} movable joints on the chain; runs take 2 or 3 (planar) or 6 (spatial): {why}"),
-            ));
-        }
-    };
-    Ok((out, names))
-}
-
-/// `arm` holding the orientation `[robot] tool_orientation` asks for.
-fn oriented<const N: usize, const P: usize>(
-    arm: Result<ConstrainedArm<N, P>, ConstrainedArmError>,
-    orientation: ToolOrientation,
-) -> Result<ConstrainedArm<N, P>, ConstrainedArmError> {
-    match orientation {
-        ToolOrientation::Normal => arm?.facing_surface(),
-        ToolOrientation::Home => arm,
-    }
-}
-
-/// Code generic over the arm's sizes, run by [`with_arm`].
-trait ArmVisitor {
-    type Output;
-    fn visit<const N: usize, const P: usize>(
-        self,
-        arm: ConstrainedArm<N, P>,
-        description: &ChainDescription,
-    ) -> Self::Output;
+pub fn urdf_joint_names(
+    robot: &nncomp_core::settings::RobotConfig,
+) -> Result<Vec<String>, ConfigError> {
+    nncomp_core::arm_setup::urdf_chain(robot).map(|(_, names)| names)
 }
 
 /// Builds the loop of a configuration and runs it (or only builds it).
 struct RunArm<'a> {
     config: &'a Config,
+    preset: &'a str,
     window_from_s: f64,
     run: bool,
 }
 
 impl ArmVisitor for RunArm<'_> {
-    type Output = Result<Option<ArmSummary>, String>;
+    type Output = Result<Option<Summary>, String>;
     fn visit<const N: usize, const P: usize>(
         self,
         arm: ConstrainedArm<N, P>,
         description: &ChainDescription,
     ) -> Self::Output {
         let c = self.config;
-        let path = match c.trajectory.path {
-            PathShape::Sine => PlanePath::Sine,
-            PathShape::Circle => PlanePath::Circle,
-        };
         let mut lp = ArmLoop::new(
             arm,
             &description.with_inertia_scaled(c.controller.nominal_inertia_scale),
             &c.controller,
             &c.run,
-            &ArmPlantConfig {
-                substeps: c.plant.substeps,
-                initial_gap_m: c.plant.initial_gap_m,
-                contact: c.plant.contact,
-                sensors: c.plant.sensors,
-            },
-            path,
+            &c.plant.arm_params(),
             &c.trajectory,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| e.to_string())?
+        .with_safe_torque(c.plant.safe_torque, c.plant.safe_damping_nm_s);
         if !self.run {
             return Ok(None);
         }
-        lp.run(c.run.duration_s, self.window_from_s)
+        lp.run_summary(self.preset, &c.run, self.window_from_s)
             .map(Some)
             .map_err(|e| e.to_string())
     }
 }
 
 /// Checks a `[robot] model = "urdf"` configuration at load: the URDF, the
-/// joint count against the surface, the home pose, and what the five-bar's
-/// keys would mean here; errors name the key.
+/// joint count against the surface, the path, and the start with the
+/// plant's gap; errors name the key.
 pub fn validate_urdf_config(config: &Config) -> Result<(), ConfigError> {
-    let t = &config.trajectory;
-    if t.waypoints_csv.is_some() && t.path == PathShape::Circle {
-        return Err(bad(
-            "trajectory.waypoints_csv",
-            format!("{:?}", t.waypoints_csv.as_deref().unwrap_or_default()),
-            "replaces the sine along the first free coordinate: not with path = \"circle\"".into(),
-        ));
-    }
-    let (built, names) = with_arm(
-        config,
+    check_arm(&config.robot, &config.surface, &config.trajectory)?;
+    let (built, _) = with_arm(
+        &config.robot,
+        &config.surface,
         RunArm {
             config,
+            preset: "",
             window_from_s: 0.0,
             run: false,
         },
     )?;
-    built.map_err(|e| {
-        bad(
-            "robot.home_q_rad",
-            format!("{:?}", config.robot.home_q_rad),
-            format!("gives no start: {e}"),
-        )
-    })?;
-    if t.path == PathShape::Circle && names.len() < 6 {
-        return Err(bad(
-            "trajectory.path",
-            "\"circle\"",
-            "needs two in-plane coordinates: a spatial (6-joint) arm".into(),
-        ));
-    }
-    Ok(())
+    built.map(|_| ()).map_err(|e| ConfigError::OutOfRange {
+        key: "robot.home_q_rad",
+        value: format!("{:?}", config.robot.home_q_rad),
+        expected: format!("gives no start: {e}"),
+    })
 }
 
 /// `nncomp sim` for a `[robot] model = "urdf"` configuration: the arm in
 /// one process for `run.duration_s`, errors over `[window_from_s, end]`.
 pub fn simulate_urdf(config: &Config, preset: &str, window_from_s: f64) -> Result<ArmRun, String> {
     let (summary, joints) = with_arm(
-        config,
+        &config.robot,
+        &config.surface,
         RunArm {
             config,
+            preset,
             window_from_s,
             run: true,
         },
@@ -703,6 +392,6 @@ pub fn simulate_urdf(config: &Config, preset: &str, window_from_s: f64) -> Resul
         nn: config.controller.nn.enabled,
         duration_s: config.run.duration_s,
         window_from_s,
-        summary: summary?.expect("a run"),
+        summary: ArmSummary::of(&summary?.expect("a run")),
     })
 }

@@ -142,13 +142,7 @@ impl Config {
     /// The sections a URDF arm reads, and what it does not model yet
     /// refused rather than ignored.
     fn validate_urdf(&self) -> Result<(), ConfigError> {
-        check(
-            "plant.substeps",
-            self.plant.substeps,
-            (1..=1000).contains(&self.plant.substeps),
-            "must be in [1, 1000]",
-        )?;
-        self.plant.validate_surface_and_sensors()?;
+        self.plant.validate_for_arm(&self.run)?;
         let joints = crate::arm_loop::urdf_joint_names(&self.robot)?.len();
         self.controller.validate_for_joints(&self.run, joints)?;
         self.trajectory.validate(self.run.sample_period_s)?;

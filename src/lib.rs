@@ -35,5 +35,5 @@ pub mod sweep;
 pub mod watch;
 
 pub use nncomp_controller as controller;
-pub use nncomp_core::{model, rt, settings, task_space, trajectory, transport, wire};
+pub use nncomp_core::{model, plane_motion, rt, settings, task_space, trajectory, transport, wire};
 pub use nncomp_plant as plant;

@@ -8,7 +8,7 @@ use nalgebra::{Vector1, Vector2};
 use nncomp_controller::build::FiveBarLaw;
 use nncomp_controller::control_law::{ControlFault, ControlOutput, Measurement};
 use nncomp_controller::phases::Phase;
-use nncomp_controller::tracking::Tracker;
+use nncomp_controller::tracking::{LawTally, Record, Tracker};
 use nncomp_core::trajectory::Desired;
 use nncomp_plant::sim::integrator::PlantFault;
 use nncomp_plant::sim::SimPlant;
@@ -106,7 +106,9 @@ pub struct Observed {
     pub k: u64,
     /// What was measured, desired and computed.
     pub step: Step,
-    /// The tracked errors of the sample (a CSV row).
+    /// The tracked errors of the sample (the telemetry's).
+    pub record: Record,
+    /// Its CSV row.
     pub sample: Sample,
     /// The NN's weight norm after the sample's update.
     pub nn_weight_norm: f64,
@@ -128,15 +130,16 @@ pub fn simulate_observed(
     let mut tracker = Tracker::new(window_from_s, period, cycles, record);
     for k in 0..cycles {
         let step = closed_loop_step(config, &mut plant, &mut law)?;
-        let sample = tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
+        let record = tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
         observe(&Observed {
             k,
             step,
-            sample,
+            record,
+            sample: record.sample(),
             nn_weight_norm: law.nn_weight_norm(),
         });
     }
     // With the contact phases on, a run that never made contact fails.
     law.check_contact_made()?;
-    Ok(tracker.finish(preset, &config.run, cycles, &law))
+    Ok(tracker.finish(preset, &config.run, cycles, &LawTally::of(&law)))
 }

@@ -186,7 +186,7 @@ fn control_cycle_does_not_allocate() {
     let mut ur5 = nncomp::arm_loop::ur5_on_a_table(
         &config.controller,
         &config.run,
-        nncomp::arm_loop::PlanePath::Circle,
+        nncomp::trajectory::PathShape::Circle,
         0.05,
         10.0,
     )
@@ -194,14 +194,14 @@ fn control_cycle_does_not_allocate() {
     for _ in 0..WARM_UP {
         black_box(ur5.step().expect("UR5 cycle"));
     }
-    let weights_before = ur5.law.nn_weight_norm();
+    let weights_before = ur5.controller.law.nn_weight_norm();
     let n = allocations_in(|| {
         for _ in 0..CYCLES {
             black_box(ur5.step().expect("UR5 cycle"));
         }
     });
     assert_ne!(
-        ur5.law.nn_weight_norm(),
+        ur5.controller.law.nn_weight_norm(),
         weights_before,
         "UR5: the NN learned"
     );

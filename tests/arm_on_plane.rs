@@ -14,7 +14,7 @@ use std::path::PathBuf;
 
 use nalgebra::{Vector2, Vector3};
 
-use nncomp::arm_loop::{ArmLoop, ArmSummary, PlanePath};
+use nncomp::arm_loop::{ArmLoop, ArmSummary};
 use nncomp::experiment::Config;
 use nncomp::model::constrained_arm::ConstrainedArm;
 use nncomp::model::surface::Line;
@@ -54,7 +54,6 @@ fn run(nn: bool) -> ArmSummary {
         &config.controller,
         &config.run,
         &nncomp::arm_loop::ArmPlantConfig::rigid(2),
-        PlanePath::Sine,
         &nncomp::trajectory::SineTrajectory {
             amplitude_m: 0.1,
             frequency_hz: 0.25,
@@ -439,13 +438,12 @@ fn a_urdf_arm_follows_waypoints_from_its_start_and_a_force_profile() {
     );
     let cli: serde_json::Value = serde_json::from_slice(&cli.stdout).unwrap();
     assert_eq!(cli, serde_json::to_value(&run).unwrap());
-    let sine = nncomp::arm_loop::PlaneSine::<2> {
+    let sine = nncomp::plane_motion::PlaneMotion::<2> {
         start: nalgebra::Vector2::new(0.1, 0.2),
-        path: PlanePath::Sine,
         trajectory: config.trajectory.clone(),
     };
     for t in [0.0, 0.7, 1.5, 2.2, 4.5, 5.0] {
-        let d = sine.at(t);
+        let d = nncomp::plane_motion::DesiredMotion::at(&sine, t);
         let (r, dr, ddr) = spline.eval(t);
         assert_eq!(d.r_pd[0], 0.1 + r, "at {t}");
         assert_eq!((d.dr_pd[0], d.ddr_pd[0]), (dr, ddr), "at {t}");
@@ -563,4 +561,49 @@ fn a_six_axis_sensor_at_the_tool_projected_on_the_normal_reads_what_the_normal_s
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("plant.sensors.force_sensor"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_controller_reads_a_wrench_by_projecting_it_on_the_normal_itself() {
+    use nncomp::wire::{padded, state_flags, Checked, JointState, LAYOUT_VERSION};
+    let config = Config::preset("tuned-case1").expect("preset");
+    let ur5 = nncomp::arm_loop::ur5_on_a_table(
+        &config.controller,
+        &config.run,
+        nncomp::trajectory::PathShape::Circle,
+        0.05,
+        10.0,
+    )
+    .expect("the UR5 on a table");
+    let q = ur5.plant.state().q;
+    let arm = ur5.plant.arm();
+    // The table pushes 7 N on the tool, in the tool frame (tool z points
+    // into the table here, so the force is mostly along -z of the tool).
+    let wrench = arm.tool_wrench(&q, 7.0);
+    let state = |flags: u16| JointState {
+        magic: JointState::MAGIC,
+        layout_version: LAYOUT_VERSION,
+        flags,
+        sequence: 1,
+        last_command_sequence: 0,
+        stamp_ns: 0,
+        time_s: 0.0,
+        joint_count: 6,
+        reserved: 0,
+        q_rad: padded::<6>(q.into()),
+        dq_rad_s: padded([0.0; 6]),
+        // Not the wrench's projection: which one the controller took shows.
+        contact_force_n: 3.0,
+        wrench,
+    };
+    let with_wrench = ur5
+        .controller
+        .measurement(&state(state_flags::WRENCH_VALID));
+    assert!(
+        (with_wrench.lambda[0] - 7.0).abs() < 1e-12,
+        "n . R(q) f: {}",
+        with_wrench.lambda[0]
+    );
+    let without = ur5.controller.measurement(&state(0));
+    assert_eq!(without.lambda[0], 3.0, "no WRENCH_VALID: contact_force_n");
 }

@@ -15,7 +15,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use nncomp::controller::controller_loop::{ControllerLoop, ControllerSettings};
+use nncomp::controller::build;
+use nncomp::controller::controller_loop::{ControllerLoop, ControllerReport, ControllerSettings};
+use nncomp::controller::cycle_law::CycleLaw;
 use nncomp::controller::settings::Mode;
 use nncomp::experiment::Config;
 use nncomp::plant::bridge::Bridge;
@@ -83,11 +85,15 @@ enum Side {
     /// with 0 N commanded from 1.0 s to 1.6 s: the armed cycles run a
     /// loss of contact, an approach and a switch.
     SimRobust,
+    /// A 6-joint arm (issue 20): the built-in UR5 pressing 10 N on a table
+    /// while its tool traces a 0.1 m circle, the NN on, both sides sized
+    /// for 6 joints.
+    Ur5,
 }
 
 /// Runs the runtime with `bridge` until `stop`; returns its counters and
 /// the allocations of this thread after the ports were opened.
-fn serve<B: Bridge>(
+fn serve<B: Bridge<N>, const N: usize>(
     bridge: B,
     instance: &str,
     settings: RuntimeSettings,
@@ -110,39 +116,17 @@ struct Counts {
 
 const ARMED_CYCLES: u64 = 2000;
 
-/// Runs `mode` for 300 cycles to settle, then 2000 armed cycles; `warm_up`
-/// adds the cache warm-up 50 us before each deadline and a 20 us spin.
-fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> Counts {
-    let config = match side {
-        Side::SimRobust => {
-            let mut c = Config::preset("robust-case1").expect("preset");
-            c.trajectory.force_profile = nncomp::trajectory::ForceProfile::Steps;
-            c.trajectory.force_steps = vec![[1.0, 0.0], [1.6, 10.0]];
-            c
-        }
-        _ => Config::preset("tuned-case1").expect("preset"),
-    };
-    let stop_plant = Arc::new(AtomicBool::new(false));
-    let plant_thread = {
-        let stop = Arc::clone(&stop_plant);
-        let settings = plant_settings(&config);
-        let plant = config.sim_plant();
-        let q0 = plant.state().q;
-        let period_s = config.run.sample_period_s;
-        let instance = instance.to_owned();
-        // iceoryx2 ports are not `Send`: the plant's are opened in its thread.
-        std::thread::spawn(move || match side {
-            Side::Sim | Side::SimRobust => serve(SimBridge::new(plant), &instance, settings, &stop),
-            Side::MockDroppingReads => {
-                let mock = MockConfig {
-                    drop_read_every: 7,
-                    ..MockConfig::default()
-                };
-                let bridge = MockBridge::new(mock, period_s, [q0[0], q0[1]]);
-                serve(bridge, &instance, settings, &stop)
-            }
-        })
-    };
+/// The controller loop of `law` in this thread: 300 cycles to settle, then
+/// [`ARMED_CYCLES`] armed; its report and this thread's allocations while
+/// armed.
+fn drive<L: CycleLaw>(
+    law: L,
+    config: &Config,
+    side: Side,
+    mode: Mode,
+    warm_up: bool,
+    instance: &str,
+) -> (ControllerReport, usize) {
     let controller_ports = ControllerPorts::open(instance).expect("controller ports");
     let mut settings =
         ControllerSettings::from_config(&config.controller, &config.run, mode, 0.0, true);
@@ -157,13 +141,7 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
     } else {
         settings.warm_up_ns = 0;
     }
-    let mut controller = ControllerLoop::new(
-        &config.run,
-        config.trajectory.clone(),
-        config.control_law(),
-        controller_ports,
-        settings,
-    );
+    let mut controller = ControllerLoop::new(&config.run, law, controller_ports, settings);
     let stop = AtomicBool::new(false);
     controller.run_cycles(&stop, 300).expect("settling cycles");
 
@@ -183,6 +161,77 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
     }
 
     let (report, result) = controller.finish("tuned-case1", Ok(()));
+    result.expect("finish");
+    (report, controller_allocations)
+}
+
+/// Runs `mode` for 300 cycles to settle, then 2000 armed cycles; `warm_up`
+/// adds the cache warm-up 50 us before each deadline and a 20 us spin.
+fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> Counts {
+    let config = match side {
+        Side::SimRobust => {
+            let mut c = Config::preset("robust-case1").expect("preset");
+            c.trajectory.force_profile = nncomp::trajectory::ForceProfile::Steps;
+            c.trajectory.force_steps = vec![[1.0, 0.0], [1.6, 10.0]];
+            c
+        }
+        _ => Config::preset("tuned-case1").expect("preset"),
+    };
+    let ur5 = nncomp::arm_loop::ur5_on_a_table(
+        &config.controller,
+        &config.run,
+        nncomp::trajectory::PathShape::Circle,
+        0.05,
+        10.0,
+    )
+    .expect("the UR5 on a table");
+    let stop_plant = Arc::new(AtomicBool::new(false));
+    let plant_thread = {
+        let stop = Arc::clone(&stop_plant);
+        let settings = plant_settings(&config);
+        let plant = config.sim_plant();
+        let q0 = plant.state().q;
+        let period_s = config.run.sample_period_s;
+        let instance = instance.to_owned();
+        let arm = ur5.plant.clone();
+        // iceoryx2 ports are not `Send`: the plant's are opened in its thread.
+        std::thread::spawn(move || match side {
+            Side::Sim | Side::SimRobust => serve(SimBridge::new(plant), &instance, settings, &stop),
+            Side::Ur5 => {
+                let mut settings = settings;
+                // The UR5's gravity torques reach 60 N m; the preset's limit.
+                settings.torque_limit_nm = 150.0;
+                serve(arm, &instance, settings, &stop)
+            }
+            Side::MockDroppingReads => {
+                let mock = MockConfig {
+                    drop_read_every: 7,
+                    ..MockConfig::default()
+                };
+                let bridge = MockBridge::new(mock, period_s, [q0[0], q0[1]]);
+                serve(bridge, &instance, settings, &stop)
+            }
+        })
+    };
+    let (report, controller_allocations) = match side {
+        Side::Ur5 => drive(
+            ur5.controller.clone(),
+            &config,
+            side,
+            mode,
+            warm_up,
+            instance,
+        ),
+        _ => {
+            let law = build::five_bar_cycle(
+                &config.controller,
+                &config.kinematics(),
+                &config.run,
+                &config.trajectory,
+            );
+            drive(law, &config, side, mode, warm_up, instance)
+        }
+    };
     if matches!(side, Side::SimRobust) {
         assert_eq!(
             (
@@ -193,12 +242,13 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
             "the armed cycles lost contact and made it again"
         );
     }
-    result.expect("finish");
     stop_plant.store(true, Ordering::SeqCst);
     let (plant, plant_allocations) = plant_thread.join().expect("plant thread");
     assert!(plant.commands_received >= 2300, "{plant:?}");
     match side {
-        Side::Sim | Side::SimRobust => assert!(plant.commands_applied >= 2300, "{plant:?}"),
+        Side::Sim | Side::SimRobust | Side::Ur5 => {
+            assert!(plant.commands_applied >= 2300, "{plant:?}")
+        }
         // The law was tuned for the wall, which the mock lacks: its torque
         // soon exceeds the limit, so the refusal path runs too.
         Side::MockDroppingReads => assert!(
@@ -234,6 +284,8 @@ fn controller_and_plant_cycles_over_iceoryx2_allocate_nothing() {
         (Side::Sim, Mode::Realtime, true),
         (Side::MockDroppingReads, Mode::Lockstep, false),
         (Side::SimRobust, Mode::Lockstep, false),
+        (Side::Ur5, Mode::Lockstep, false),
+        (Side::Ur5, Mode::Realtime, true),
     ] {
         let instance = format!("alloc-{side:?}-{mode:?}-{warm_up}-{id}");
         let counts = armed_allocations(side, mode, warm_up, &instance);

@@ -2,12 +2,17 @@
 //! for the five-bar (or, [`law_for`], for any robot): nominal dynamics,
 //! exact kinematics, the NN.
 
+use nncomp_core::model::chain::{ChainDescription, ChainError, SerialChain};
+use nncomp_core::model::constrained_arm::ConstrainedArm;
 use nncomp_core::model::five_bar::{FiveBarDynamics, FiveBarKinematics};
 use nncomp_core::model::{ConstraintKinematics, RobotDynamics};
+use nncomp_core::plane_motion::PlaneMotion;
 use nncomp_core::settings::RunConfig;
+use nncomp_core::trajectory::{PathShape, SineTrajectory};
 
 use crate::compensator::{Compensator, CompensatorSpec, RobustUpdate};
 use crate::control_law::{ControlLaw, Gains, Guards};
+use crate::cycle_law::{ArmCycle, FiveBarCycle, Steered};
 use crate::filters::{low_pass_gain, LowPass, RateLimit, Shaping};
 use crate::settings::ControllerConfig;
 
@@ -54,6 +59,40 @@ pub fn compensator_for<const N: usize>(
 /// The control law of `c` on `robot`, sampled as `run` says.
 pub fn control_law(c: &ControllerConfig, robot: &FiveBarKinematics, run: &RunConfig) -> FiveBarLaw {
     law_for(c, c.nominal, *robot, run)
+}
+
+/// The paper's controller of `c` on `robot` along `trajectory`: what the
+/// controller daemon runs for the five-bar.
+pub fn five_bar_cycle(
+    c: &ControllerConfig,
+    robot: &FiveBarKinematics,
+    run: &RunConfig,
+    trajectory: &SineTrajectory,
+) -> FiveBarCycle {
+    Steered::new(control_law(c, robot, run), trajectory.clone(), *robot)
+}
+
+/// A URDF arm's controller: the law of `c` with the nominal chain
+/// `nominal` and the exact kinematics `arm`, along `trajectory` about the
+/// free coordinates of the arm's home (its start, the same numbers on the
+/// plant's side and in `nncomp sim`). Set-up only.
+pub fn arm_cycle<const N: usize, const P: usize>(
+    c: &ControllerConfig,
+    nominal: &ChainDescription,
+    arm: ConstrainedArm<N, P>,
+    run: &RunConfig,
+    trajectory: &SineTrajectory,
+) -> Result<ArmCycle<N, P>, ChainError> {
+    let law = law_for(c, SerialChain::<N>::new(nominal)?, arm, run);
+    let motion = PlaneMotion {
+        start: arm.task_position(&arm.home()),
+        trajectory: trajectory.clone(),
+    };
+    let path = match trajectory.path {
+        PathShape::Circle if P >= 2 => 2,
+        _ => 1,
+    };
+    Ok(Steered::new(law, motion, arm).tracked_as_arm(path))
 }
 
 /// The control law of `c` with the nominal dynamics `nominal` and the exact

@@ -8,19 +8,24 @@ use std::process::ExitCode;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 
+use nncomp_core::arm_setup::{check_arm, with_arm, ArmVisitor};
 use nncomp_core::cli::{self as shared, fail, print_summary, CommonArgs};
+use nncomp_core::model::chain::ChainDescription;
+use nncomp_core::model::constrained_arm::ConstrainedArm;
 use nncomp_core::model::five_bar::FiveBarKinematics;
 use nncomp_core::model::surface::SurfaceConfig;
 use nncomp_core::rt::process::{self, RealtimeInForce};
 use nncomp_core::rt::signals;
 use nncomp_core::rt::stats::CycleTiming;
-use nncomp_core::settings::{robot_kinematics, ConfigError, RobotConfig, RunConfig};
+use nncomp_core::settings::{robot_kinematics, ConfigError, RobotConfig, RobotModel, RunConfig};
 use nncomp_core::trajectory::SineTrajectory;
 use nncomp_core::transport::ControllerPorts;
 use nncomp_core::wire;
 
 use crate::build;
-use crate::controller_loop::{ControllerCounters, ControllerLoop, ControllerSettings};
+use crate::controller_loop::{
+    ControllerCounters, ControllerError, ControllerLoop, ControllerReport, ControllerSettings,
+};
 use crate::report;
 use crate::settings::{ControllerConfig, Mode};
 use crate::tracking::Summary;
@@ -105,9 +110,17 @@ impl ControllerFile {
         }
         file.run.validate()?;
         shared::validate_log_level(&file.run)?;
-        robot_kinematics(&file.robot, &file.surface)?;
-        file.trajectory.require_line()?;
-        file.controller.validate(&file.run)?;
+        match file.robot.model {
+            RobotModel::FiveBar => {
+                robot_kinematics(&file.robot, &file.surface)?;
+                file.trajectory.require_line()?;
+                file.controller.validate(&file.run)?;
+            }
+            RobotModel::Urdf => {
+                let joints = check_arm(&file.robot, &file.surface, &file.trajectory)?.len();
+                file.controller.validate_for_joints(&file.run, joints)?;
+            }
+        }
         file.trajectory.validate(file.run.sample_period_s)?;
         file.run.check_window(window_from_s)?;
         Ok(file)
@@ -187,6 +200,31 @@ impl TimingSummary {
     }
 }
 
+/// The controller of a URDF arm, built at its joint count and run.
+struct RunArm<'a> {
+    config: &'a ControllerFile,
+    ports: ControllerPorts,
+    settings: ControllerSettings,
+    stop: &'a std::sync::atomic::AtomicBool,
+    preset: &'a str,
+}
+
+impl ArmVisitor for RunArm<'_> {
+    type Output = Result<(ControllerReport, Result<(), ControllerError>), String>;
+    fn visit<const N: usize, const P: usize>(
+        self,
+        arm: ConstrainedArm<N, P>,
+        description: &ChainDescription,
+    ) -> Self::Output {
+        let c = self.config;
+        let nominal = description.with_inertia_scaled(c.controller.nominal_inertia_scale);
+        let law = build::arm_cycle(&c.controller, &nominal, arm, &c.run, &c.trajectory)
+            .map_err(|e| e.to_string())?;
+        let controller = ControllerLoop::new(&c.run, law, self.ports, self.settings);
+        Ok(controller.run(self.stop, self.preset))
+    }
+}
+
 /// `nncomp-controller`: runs the configured duration (`inf`: until a
 /// signal; a signal also stops a finite one early) and exits 0; 1 after a
 /// fault or a lost plant, 2 for bad input.
@@ -236,10 +274,32 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
     );
     let realtime = process::apply(&config.controller.realtime);
     tracing::info!(instance = %args.common.instance, mode = ?mode, cycles = settings.cycles, "controller running");
-    let law = build::control_law(&config.controller, &config.kinematics(), &config.run);
-    let controller =
-        ControllerLoop::new(&config.run, config.trajectory.clone(), law, ports, settings);
-    let (report, result) = controller.run(&stop, &args.common.preset);
+    let preset = &args.common.preset;
+    let (report, result) = match config.robot.model {
+        RobotModel::FiveBar => {
+            let law = build::five_bar_cycle(
+                &config.controller,
+                &config.kinematics(),
+                &config.run,
+                &config.trajectory,
+            );
+            ControllerLoop::new(&config.run, law, ports, settings).run(&stop, preset)
+        }
+        RobotModel::Urdf => {
+            let run_arm = RunArm {
+                config: &config,
+                ports,
+                settings,
+                stop: &stop,
+                preset,
+            };
+            match with_arm(&config.robot, &config.surface, run_arm) {
+                Ok((Ok(ran), _)) => ran,
+                Ok((Err(e), _)) => return fail(2, WHO, &e),
+                Err(e) => return fail(2, WHO, &e.to_string()),
+            }
+        }
+    };
     if let Err(e) = &result {
         tracing::error!(error = %e, "controller stopped early; the safe command was sent");
     }

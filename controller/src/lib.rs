@@ -21,6 +21,7 @@ pub mod build;
 pub mod compensator;
 pub mod control_law;
 pub mod controller_loop;
+pub mod cycle_law;
 pub mod filters;
 pub mod phases;
 pub mod plausibility;

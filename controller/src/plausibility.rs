@@ -72,7 +72,7 @@ impl Plausibility {
     pub fn check(
         &self,
         constraint_error_m: f64,
-        dq_rad_s: [f64; 2],
+        dq_rad_s: &[f64],
         time_s: f64,
         previous_s: Option<f64>,
     ) -> Option<Implausible> {
@@ -89,7 +89,7 @@ impl Plausibility {
                 limit_m,
             });
         }
-        let velocity_rad_s = dq_rad_s[0].abs().max(dq_rad_s[1].abs());
+        let velocity_rad_s = dq_rad_s.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let limit_rad_s = self.max_joint_velocity_rad_s;
         if limit_rad_s > 0.0 && velocity_rad_s > limit_rad_s {
             return Some(Implausible::TooFast {
@@ -117,36 +117,36 @@ mod tests {
 
     #[test]
     fn each_rule_rejects_with_its_values() {
-        assert_eq!(BOUNDS.check(1e-15, [0.5, -0.5], 1.0, Some(0.999)), None);
+        assert_eq!(BOUNDS.check(1e-15, &[0.5, -0.5], 1.0, Some(0.999)), None);
         assert_eq!(
-            BOUNDS.check(0.01, [0.0; 2], 1.0, None),
+            BOUNDS.check(0.01, &[0.0; 2], 1.0, None),
             Some(Implausible::OffConstraint {
                 error_m: 0.01,
                 limit_m: 0.001
             })
         );
         assert_eq!(
-            BOUNDS.check(0.0, [1.0, -25.0], 1.0, None),
+            BOUNDS.check(0.0, &[1.0, -25.0], 1.0, None),
             Some(Implausible::TooFast {
                 velocity_rad_s: 25.0,
                 limit_rad_s: 20.0
             })
         );
         assert_eq!(
-            BOUNDS.check(0.0, [0.0; 2], 0.5, Some(0.6)),
+            BOUNDS.check(0.0, &[0.0; 2], 0.5, Some(0.6)),
             Some(Implausible::TimeBackwards {
                 time_s: 0.5,
                 previous_s: 0.6
             })
         );
         // The same time again (a republication) is not backwards.
-        assert_eq!(BOUNDS.check(0.0, [0.0; 2], 0.6, Some(0.6)), None);
+        assert_eq!(BOUNDS.check(0.0, &[0.0; 2], 0.6, Some(0.6)), None);
     }
 
     #[test]
     fn a_non_finite_state_is_left_to_the_law_which_stops_at_once() {
-        assert_eq!(BOUNDS.check(0.0, [0.0, f64::INFINITY], 1.0, None), None);
-        assert_eq!(BOUNDS.check(f64::NAN, [0.0; 2], 1.0, None), None);
+        assert_eq!(BOUNDS.check(0.0, &[0.0, f64::INFINITY], 1.0, None), None);
+        assert_eq!(BOUNDS.check(f64::NAN, &[0.0; 2], 1.0, None), None);
     }
 
     #[test]
@@ -155,7 +155,7 @@ mod tests {
             max_constraint_error_m: 0.0,
             max_joint_velocity_rad_s: 0.0,
         };
-        assert_eq!(off.check(1.0, [100.0, 0.0], 1.0, None), None);
+        assert_eq!(off.check(1.0, &[100.0, 0.0], 1.0, None), None);
     }
 
     #[test]

@@ -5,12 +5,13 @@
 
 use serde::Serialize;
 
+use nncomp_core::model::{ConstraintKinematics, RobotDynamics};
 use nncomp_core::settings::RunConfig;
 use nncomp_core::trajectory::Desired;
-use nncomp_core::wire::{padded, Checked, Telemetry, LAYOUT_VERSION};
+use nncomp_core::wire::{Checked, Telemetry, LAYOUT_VERSION, MAX_JOINTS, MAX_TASK_COORDINATES};
 
-use crate::build::FiveBarLaw;
-use crate::control_law::ControlOutput;
+use crate::control_law::{ControlLaw, ControlOutput};
+use crate::phases::Phase;
 
 /// One row of the recorded time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -66,39 +67,8 @@ pub struct TelemetryIds {
 }
 
 impl Sample {
-    /// The telemetry payload of this sample (docs/CONTRACT.md, `Telemetry`);
-    /// the times in ns saturate at `u32::MAX`. Allocation-free.
-    pub fn telemetry(&self, ids: &TelemetryIds) -> Telemetry {
-        let ns = |v: u64| v.min(u64::from(u32::MAX)) as u32;
-        Telemetry {
-            magic: Telemetry::MAGIC,
-            layout_version: LAYOUT_VERSION,
-            flags: ids.flags,
-            command_sequence: ids.command_sequence,
-            state_sequence: ids.state_sequence,
-            stamp_ns: ids.stamp_ns,
-            time_s: self.t,
-            // The five-bar: two joints, one free task coordinate.
-            joint_count: 2,
-            task_count: 1,
-            r_p: padded([self.r_p]),
-            r_pd: padded([self.r_pd]),
-            e_p: padded([self.e_p]),
-            s: padded([self.s]),
-            lambda_n: self.lambda,
-            lambda_d_n: self.lambda_d,
-            force_error_n: self.force_error,
-            v_nm: padded([self.v1, self.v2]),
-            u_nm: padded([self.u1, self.u2]),
-            nn_weight_norm: ids.nn_weight_norm,
-            wake_lateness_ns: ns(ids.wake_lateness_ns),
-            execution_ns: ns(ids.execution_ns),
-            phase: self.phase,
-            contacts_lost: ids.contacts_lost,
-        }
-    }
-
-    /// The CSV row of a telemetry sample: the inverse of [`Self::telemetry`].
+    /// The CSV row of a telemetry sample: the inverse of
+    /// [`Record::telemetry`] for the five-bar.
     pub fn from_telemetry(t: &Telemetry) -> Self {
         Self {
             t: t.time_s,
@@ -114,6 +84,162 @@ impl Sample {
             u1: t.u_nm[0],
             u2: t.u_nm[1],
             phase: t.phase,
+        }
+    }
+}
+
+/// One cycle of any robot in the wire's sizes: `joints` joints, `tasks`
+/// free task coordinates, the slots above them 0. What the telemetry
+/// carries; [`Record::sample`] is its CSV row. Allocation-free, `Copy`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record {
+    /// Time in s.
+    pub t: f64,
+    /// Joints `N`.
+    pub joints: u32,
+    /// Free task coordinates `P`.
+    pub tasks: u32,
+    /// Free task coordinates `r_p` (m, rad for angles).
+    pub r_p: [f64; MAX_TASK_COORDINATES],
+    /// Desired `r_pd`.
+    pub r_pd: [f64; MAX_TASK_COORDINATES],
+    /// `e_p = r_p - r_pd`.
+    pub e_p: [f64; MAX_TASK_COORDINATES],
+    /// Filtered error `s`.
+    pub s: [f64; MAX_TASK_COORDINATES],
+    /// The constraint coordinate `r_f` (`Phi`), m.
+    pub r_f: f64,
+    /// Measured contact force, N.
+    pub lambda: f64,
+    /// Desired contact force, N.
+    pub lambda_d: f64,
+    /// `lambda - lambda_d` of the measured force, N.
+    pub force_error: f64,
+    /// NN output per joint, N m.
+    pub v: [f64; MAX_JOINTS],
+    /// Torque command per joint, N m.
+    pub u: [f64; MAX_JOINTS],
+    /// Contact phase.
+    pub phase: Phase,
+}
+
+/// `values` in the first slots of a wire array, the rest 0.
+fn slots<const K: usize, const W: usize>(values: &nalgebra::SVector<f64, K>) -> [f64; W] {
+    let mut out = [0.0; W];
+    out[..K].copy_from_slice(values.as_slice());
+    out
+}
+
+impl Record {
+    /// The record of one cycle: the state's time `t_s`, the desired values,
+    /// the measured force `lambda` and what the law computed.
+    pub fn of<const N: usize, const P: usize>(
+        t_s: f64,
+        desired: &Desired<P, 1>,
+        lambda: f64,
+        out: &ControlOutput<N, 1, P>,
+    ) -> Self {
+        Self {
+            t: t_s,
+            joints: N as u32,
+            tasks: P as u32,
+            r_p: slots(&out.r_p),
+            r_pd: slots(&desired.r_pd),
+            e_p: slots(&out.e_p),
+            s: slots(&out.s),
+            r_f: out.r_f[0],
+            lambda,
+            lambda_d: desired.lambda_d[0],
+            // The measured force's error (the law's own may be filtered).
+            force_error: lambda - desired.lambda_d[0],
+            v: slots(&out.v),
+            u: slots(&out.u),
+            phase: out.phase,
+        }
+    }
+
+    /// The CSV row: the first free coordinate and the first two joints
+    /// (all of the five-bar).
+    pub fn sample(&self) -> Sample {
+        Sample {
+            t: self.t,
+            r_p: self.r_p[0],
+            r_pd: self.r_pd[0],
+            lambda: self.lambda,
+            lambda_d: self.lambda_d,
+            e_p: self.e_p[0],
+            force_error: self.force_error,
+            s: self.s[0],
+            v1: self.v[0],
+            v2: self.v[1],
+            u1: self.u[0],
+            u2: self.u[1],
+            phase: self.phase.wire(),
+        }
+    }
+
+    /// The telemetry payload of this cycle (docs/CONTRACT.md, `Telemetry`);
+    /// the times in ns saturate at `u32::MAX`. Allocation-free.
+    pub fn telemetry(&self, ids: &TelemetryIds) -> Telemetry {
+        let ns = |v: u64| v.min(u64::from(u32::MAX)) as u32;
+        Telemetry {
+            magic: Telemetry::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags: ids.flags,
+            command_sequence: ids.command_sequence,
+            state_sequence: ids.state_sequence,
+            stamp_ns: ids.stamp_ns,
+            time_s: self.t,
+            joint_count: self.joints,
+            task_count: self.tasks,
+            r_p: self.r_p,
+            r_pd: self.r_pd,
+            e_p: self.e_p,
+            s: self.s,
+            lambda_n: self.lambda,
+            lambda_d_n: self.lambda_d,
+            force_error_n: self.force_error,
+            v_nm: self.v,
+            u_nm: self.u,
+            nn_weight_norm: ids.nn_weight_norm,
+            wake_lateness_ns: ns(ids.wake_lateness_ns),
+            execution_ns: ns(ids.execution_ns),
+            phase: self.phase.wire(),
+            contacts_lost: ids.contacts_lost,
+        }
+    }
+}
+
+/// What a run's summary takes from the law at its end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawTally {
+    /// Whether the law has an NN.
+    pub has_nn: bool,
+    /// The norm of all NN weights (0 without NN).
+    pub nn_weight_norm: f64,
+    /// Whether the NN froze.
+    pub nn_frozen: bool,
+    /// Contacts made (1 without the phases).
+    pub contacts_made: u32,
+    /// Contacts lost (0 without the phases).
+    pub contacts_lost: u32,
+}
+
+impl LawTally {
+    /// The tally of `law`.
+    pub fn of<D, K, const N: usize, const M: usize, const P: usize>(
+        law: &ControlLaw<D, K, N, M, P>,
+    ) -> Self
+    where
+        D: RobotDynamics<N>,
+        K: ConstraintKinematics<N, M, P>,
+    {
+        Self {
+            has_nn: law.has_nn(),
+            nn_weight_norm: law.nn_weight_norm(),
+            nn_frozen: law.nn_frozen().is_some(),
+            contacts_made: law.phases().map_or(1, |p| p.contacts_made()),
+            contacts_lost: law.phases().map_or(0, |p| p.contacts_lost()),
         }
     }
 }
@@ -158,6 +284,22 @@ pub struct Summary {
     /// Contacts lost (0 without the phases).
     #[serde(default)]
     pub contacts_lost: u32,
+    /// A URDF arm's own numbers (absent for the five-bar).
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub arm: Option<ArmTracking>,
+}
+
+/// What a run of a URDF arm adds to its [`Summary`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct ArmTracking {
+    /// Every free coordinate's error over the window, as one RMS norm (m
+    /// and rad mixed).
+    pub task_error_rms: f64,
+    /// The smallest contact force in the window, N (> 0: pressing
+    /// throughout).
+    pub force_min_n: f64,
+    /// The largest `|tau_i|` commanded over the whole run, N m.
+    pub torque_max_nm: f64,
 }
 
 /// Running sums of the error statistics over a time window; constant size.
@@ -171,21 +313,44 @@ pub struct WindowStats {
     s_sq: f64,
     drift_max: f64,
     force_peak: f64,
+    task_sq: f64,
+    force_min: f64,
+    torque_max: f64,
 }
 
 impl WindowStats {
-    /// Adds a sample; `in_window` says whether it counts for the error sums
-    /// (the constraint drift counts always).
-    pub fn add(&mut self, sample: &Sample, r_f: f64, in_window: bool) {
-        self.drift_max = self.drift_max.max(r_f.abs());
-        self.force_peak = self.force_peak.max(sample.lambda.abs());
+    /// Adds a record; `in_window` says whether it counts for the error
+    /// sums (the constraint drift, the force peak and the torque count
+    /// always). The position error is along the path's first `path`
+    /// coordinates (1: along a line; 2: a circle in a plane), `s` the first
+    /// coordinate's.
+    pub fn add(&mut self, r: &Record, path: usize, in_window: bool) {
+        self.drift_max = self.drift_max.max(r.r_f.abs());
+        self.force_peak = self.force_peak.max(r.lambda.abs());
+        let joints = r.joints as usize;
+        self.torque_max = r.u[..joints]
+            .iter()
+            .fold(self.torque_max, |m, u| m.max(u.abs()));
         if in_window {
             self.count += 1;
-            self.e_p_sq += sample.e_p * sample.e_p;
-            self.e_p_max = self.e_p_max.max(sample.e_p.abs());
-            self.force_sq += sample.force_error * sample.force_error;
-            self.force_max = self.force_max.max(sample.force_error.abs());
-            self.s_sq += sample.s * sample.s;
+            let e = &r.e_p;
+            let (e_sq, e_abs) = if path >= 2 {
+                let sq = e[0] * e[0] + e[1] * e[1];
+                (sq, sq.sqrt())
+            } else {
+                (e[0] * e[0], e[0].abs())
+            };
+            self.e_p_sq += e_sq;
+            self.e_p_max = self.e_p_max.max(e_abs);
+            self.force_sq += r.force_error * r.force_error;
+            self.force_max = self.force_max.max(r.force_error.abs());
+            self.s_sq += r.s[0] * r.s[0];
+            self.task_sq += e[..r.tasks as usize].iter().map(|x| x * x).sum::<f64>();
+            self.force_min = if self.count == 1 {
+                r.lambda
+            } else {
+                self.force_min.min(r.lambda)
+            };
         }
     }
 
@@ -214,6 +379,10 @@ pub struct Run {
 #[derive(Debug, Clone)]
 pub struct Tracker {
     stats: WindowStats,
+    /// The path's coordinates the position error is taken along.
+    path: usize,
+    /// Whether the summary carries [`ArmTracking`].
+    arm: bool,
     window_from_s: f64,
     period_s: f64,
     samples: Vec<Sample>,
@@ -226,6 +395,8 @@ impl Tracker {
     pub fn new(window_from_s: f64, period_s: f64, cycles: u64, record: bool) -> Self {
         Self {
             stats: WindowStats::default(),
+            path: 1,
+            arm: false,
             window_from_s,
             period_s,
             samples: Vec::with_capacity(if record { cycles as usize } else { 0 }),
@@ -233,47 +404,47 @@ impl Tracker {
         }
     }
 
+    /// The tracker of a URDF arm: the position error along the path's
+    /// first `path` coordinates (2 for a circle), and the summary with
+    /// [`ArmTracking`].
+    pub fn for_arm(mut self, path: usize) -> Self {
+        self.path = path;
+        self.arm = true;
+        self
+    }
+
     /// Adds one cycle: the time of the state, the desired values, the
     /// measured force and what the law computed. Real-time safe while fewer
     /// than `cycles` samples have been added.
-    pub fn add(
+    pub fn add<const N: usize, const P: usize>(
         &mut self,
         t_s: f64,
-        desired: &Desired<1, 1>,
+        desired: &Desired<P, 1>,
         lambda: f64,
-        out: &ControlOutput<2, 1, 1>,
-    ) -> Sample {
-        let sample = Sample {
-            t: t_s,
-            r_p: out.r_p[0],
-            r_pd: desired.r_pd[0],
-            lambda,
-            lambda_d: desired.lambda_d[0],
-            e_p: out.e_p[0],
-            // The measured force's error (the law's own may be filtered).
-            force_error: lambda - desired.lambda_d[0],
-            s: out.s[0],
-            v1: out.v[0],
-            v2: out.v[1],
-            u1: out.u[0],
-            u2: out.u[1],
-            phase: out.phase.wire(),
-        };
-        let in_window = t_s >= self.window_from_s - 1e-9 * self.period_s;
-        self.stats.add(&sample, out.r_f[0], in_window);
+        out: &ControlOutput<N, 1, P>,
+    ) -> Record {
+        let record = Record::of(t_s, desired, lambda, out);
+        self.add_record(&record);
+        record
+    }
+
+    /// Adds one cycle's record. Real-time safe while fewer than `cycles`
+    /// samples have been added.
+    pub fn add_record(&mut self, record: &Record) {
+        let in_window = record.t >= self.window_from_s - 1e-9 * self.period_s;
+        self.stats.add(record, self.path, in_window);
         if self.record && self.samples.len() < self.samples.capacity() {
-            self.samples.push(sample);
+            self.samples.push(record.sample());
         }
-        sample
     }
 
     /// The summary of what was added, and the samples.
-    pub fn finish(self, preset: &str, run: &RunConfig, cycles: u64, law: &FiveBarLaw) -> Run {
+    pub fn finish(self, preset: &str, run: &RunConfig, cycles: u64, law: &LawTally) -> Run {
         let (stats, n) = (self.stats, self.stats.count);
         Run {
             summary: Summary {
                 preset: preset.to_owned(),
-                nn: law.has_nn(),
+                nn: law.has_nn,
                 // A run until stopped reports how long it ran.
                 duration_s: if run.duration_s.is_finite() {
                     run.duration_s
@@ -288,13 +459,101 @@ impl Tracker {
                 force_error_max_n: stats.force_max,
                 s_rms: WindowStats::rms(stats.s_sq, n),
                 constraint_drift_max_m: stats.drift_max,
-                nn_weight_norm: law.nn_weight_norm(),
-                nn_frozen: law.nn_frozen().is_some(),
+                nn_weight_norm: law.nn_weight_norm,
+                nn_frozen: law.nn_frozen,
                 force_peak_n: stats.force_peak,
-                contacts_made: law.phases().map_or(1, |p| p.contacts_made()),
-                contacts_lost: law.phases().map_or(0, |p| p.contacts_lost()),
+                contacts_made: law.contacts_made,
+                contacts_lost: law.contacts_lost,
+                arm: self.arm.then(|| ArmTracking {
+                    task_error_rms: WindowStats::rms(stats.task_sq, n),
+                    force_min_n: if n == 0 { f64::NAN } else { stats.force_min },
+                    torque_max_nm: stats.torque_max,
+                }),
             },
             samples: self.samples,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::SVector;
+
+    fn output<const N: usize, const P: usize>(base: f64) -> ControlOutput<N, 1, P> {
+        let ramp = |k: usize, o: f64| base + o + k as f64;
+        ControlOutput {
+            u: SVector::from_fn(|i, _| ramp(i, 10.0)),
+            v: SVector::from_fn(|i, _| ramp(i, 20.0)),
+            r_p: SVector::from_fn(|i, _| ramp(i, 0.5)),
+            e_p: SVector::from_fn(|i, _| ramp(i, 0.25)),
+            force_error: SVector::repeat(0.0),
+            e_f: SVector::repeat(0.0),
+            s: SVector::from_fn(|i, _| ramp(i, 0.75)),
+            r_f: SVector::repeat(-0.125),
+            phase: Phase::Contact,
+        }
+    }
+
+    fn desired<const P: usize>() -> Desired<P, 1> {
+        Desired {
+            r_pd: SVector::from_fn(|i, _| 0.1 * i as f64),
+            dr_pd: SVector::zeros(),
+            ddr_pd: SVector::zeros(),
+            lambda_d: SVector::repeat(10.0),
+        }
+    }
+
+    #[test]
+    fn the_five_bar_s_record_is_its_csv_row_through_the_telemetry() {
+        let r = Record::of(1.5, &desired::<1>(), 9.5, &output::<2, 1>(1.0));
+        let t = r.telemetry(&TelemetryIds::default());
+        assert_eq!((t.joint_count, t.task_count), (2, 1));
+        assert_eq!(Sample::from_telemetry(&t), r.sample());
+        assert_eq!(r.sample().force_error, -0.5);
+        assert_eq!((r.sample().u1, r.sample().u2), (11.0, 12.0));
+        assert!(t.u_nm[2..].iter().all(|&x| x == 0.0));
+    }
+
+    #[test]
+    fn a_six_joint_record_fills_six_joints_and_five_coordinates() {
+        let r = Record::of(0.5, &desired::<5>(), 10.0, &output::<6, 5>(0.0));
+        let t = r.telemetry(&TelemetryIds::default());
+        assert_eq!((t.joint_count, t.task_count), (6, 5));
+        assert_eq!(t.u_nm[..7], [10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 0.0]);
+        assert_eq!(t.r_pd[..6], [0.0, 0.1, 0.2, 0.30000000000000004, 0.4, 0.0]);
+        assert_eq!(t.e_p[4], 4.25);
+        assert_eq!(t.e_p[5], 0.0);
+    }
+
+    #[test]
+    fn an_arm_s_error_is_along_its_path_and_its_torque_over_all_joints() {
+        let r = Record::of(1.0, &desired::<5>(), 10.0, &output::<6, 5>(0.0));
+        let run = RunConfig::default();
+        let tally = LawTally {
+            has_nn: false,
+            nn_weight_norm: 0.0,
+            nn_frozen: false,
+            contacts_made: 1,
+            contacts_lost: 0,
+        };
+        let mut circle = Tracker::new(0.0, 1e-3, 1, false).for_arm(2);
+        circle.add_record(&r);
+        let s = circle.finish("", &run, 1, &tally).summary;
+        // e_p = (0.25, 1.25, ...): the circle's error is the first two's norm.
+        assert_eq!(
+            s.position_error_rms_m,
+            (0.25f64 * 0.25 + 1.25 * 1.25).sqrt()
+        );
+        let arm = s.arm.expect("an arm's summary");
+        assert_eq!(arm.torque_max_nm, 15.0, "joint 6's torque counts");
+        assert_eq!(arm.force_min_n, 10.0);
+        let task: f64 = (0..5).map(|i| (0.25 + i as f64).powi(2)).sum();
+        assert!((arm.task_error_rms - task.sqrt()).abs() < 1e-15);
+        let mut line = Tracker::new(0.0, 1e-3, 1, false);
+        line.add_record(&r);
+        let s = line.finish("", &run, 1, &tally).summary;
+        assert_eq!(s.position_error_rms_m, 0.25, "the five-bar's: e_p[0]");
+        assert!(s.arm.is_none());
     }
 }

@@ -12,6 +12,7 @@ use crate::model::chain::ChainDescription;
 use crate::model::constrained_arm::{ConstrainedArm, ConstrainedArmError};
 use crate::model::surface::SurfaceConfig;
 use crate::settings::{RobotConfig, ToolOrientation};
+use crate::trajectory::{PathShape, SineTrajectory};
 
 /// A `[robot] model = "urdf"` configuration's error with its key.
 fn bad(key: &'static str, value: impl std::fmt::Display, expected: String) -> ConfigError {
@@ -171,4 +172,47 @@ pub trait ArmVisitor {
         arm: ConstrainedArm<N, P>,
         description: &ChainDescription,
     ) -> Self::Output;
+}
+
+/// Checks a `[robot] model = "urdf"` configuration's robot, surface and
+/// path at load, the way both daemons and `nncomp sim` need them: the URDF
+/// loads, its joint count suits the surface, the home gives a start, and
+/// the path suits the arm (a circle needs a spatial arm; waypoints replace
+/// the sine, not the circle). Gives the joint names, base to tool; errors
+/// name the key. Set-up only.
+pub fn check_arm(
+    robot: &RobotConfig,
+    surface: &SurfaceConfig,
+    trajectory: &SineTrajectory,
+) -> Result<Vec<String>, ConfigError> {
+    if trajectory.waypoints_csv.is_some() && trajectory.path == PathShape::Circle {
+        return Err(bad(
+            "trajectory.waypoints_csv",
+            format!(
+                "{:?}",
+                trajectory.waypoints_csv.as_deref().unwrap_or_default()
+            ),
+            "replaces the sine along the first free coordinate: not with path = \"circle\"".into(),
+        ));
+    }
+    /// Builds the arm only.
+    struct Build;
+    impl ArmVisitor for Build {
+        type Output = ();
+        fn visit<const N: usize, const P: usize>(
+            self,
+            _arm: ConstrainedArm<N, P>,
+            _description: &ChainDescription,
+        ) {
+        }
+    }
+    let ((), names) = with_arm(robot, surface, Build)?;
+    if trajectory.path == PathShape::Circle && names.len() < 6 {
+        return Err(bad(
+            "trajectory.path",
+            "\"circle\"",
+            "needs two in-plane coordinates: a spatial (6-joint) arm".into(),
+        ));
+    }
+    Ok(names)
 }

@@ -45,7 +45,7 @@
 //! `impl Bridge for MyBridge` is a 2-joint bridge; the runtime publishes `N`
 //! as the state's `joint_count` and refuses a command of another count.
 
-use nncomp_core::wire::MAX_JOINTS;
+use nncomp_core::wire::{padded, state_flags, Checked, JointState, LAYOUT_VERSION, MAX_JOINTS};
 
 /// Transient faults in a row after which the runtime treats the bridge as
 /// failed (libfranka raises `communication_constraints_violation` after 20
@@ -114,6 +114,48 @@ impl<const N: usize> Default for Measured<N> {
 }
 
 impl<const N: usize> Measured<N> {
+    /// The flags a reading sets by itself: `IN_CONTACT` and `WRENCH_VALID`.
+    pub fn flags(&self) -> u16 {
+        let mut flags = 0;
+        if self.in_contact {
+            flags |= state_flags::IN_CONTACT;
+        }
+        if self.wrench.is_some() {
+            flags |= state_flags::WRENCH_VALID;
+        }
+        flags
+    }
+
+    /// The joint state that carries this reading (docs/CONTRACT.md,
+    /// `JointState`): `flags` (the runtime's, with [`Self::flags`] among
+    /// them), `sequence`, `last_command_sequence` and `stamp_ns` as given,
+    /// the joints in the first `N` slots, the wrench or zeros. What the
+    /// runtime publishes, and what `nncomp sim` hands its controller.
+    /// Real-time safe.
+    pub fn joint_state(
+        &self,
+        flags: u16,
+        sequence: u64,
+        last_command_sequence: u64,
+        stamp_ns: u64,
+    ) -> JointState {
+        JointState {
+            magic: JointState::MAGIC,
+            layout_version: LAYOUT_VERSION,
+            flags,
+            sequence,
+            last_command_sequence,
+            stamp_ns,
+            time_s: self.time_s,
+            joint_count: wire_joint_count::<N>(),
+            reserved: 0,
+            q_rad: padded(self.q_rad),
+            dq_rad_s: padded(self.dq_rad_s),
+            contact_force_n: self.contact_force_n,
+            wrench: self.wrench.unwrap_or([0.0; 6]),
+        }
+    }
+
     /// Whether every number is finite (the runtime refuses anything else).
     pub fn is_finite(&self) -> bool {
         self.time_s.is_finite()

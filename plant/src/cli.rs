@@ -7,12 +7,15 @@ use std::process::ExitCode;
 use clap::Parser;
 use serde::{Deserialize, Serialize};
 
+use nncomp_core::arm_setup::{with_arm, ArmVisitor};
 use nncomp_core::cli::{self as shared, CommonArgs};
+use nncomp_core::model::chain::ChainDescription;
+use nncomp_core::model::constrained_arm::ConstrainedArm;
 use nncomp_core::model::five_bar::FiveBarKinematics;
 use nncomp_core::model::surface::SurfaceConfig;
 use nncomp_core::rt::process::{self, RealtimeInForce};
 use nncomp_core::rt::signals;
-use nncomp_core::settings::{robot_kinematics, ConfigError, RobotConfig, RunConfig};
+use nncomp_core::settings::{robot_kinematics, ConfigError, RobotConfig, RobotModel, RunConfig};
 use nncomp_core::transport::PlantPorts;
 use nncomp_core::wire;
 
@@ -20,6 +23,7 @@ use crate::bridge::Bridge;
 use crate::mock::MockBridge;
 use crate::runtime::{PlantCounters, PlantRuntime, RuntimeError};
 use crate::settings::{BridgeKind, Clocking, PlantConfig};
+use crate::sim::arm::ArmSim;
 use crate::sim::{self, SimBridge};
 
 /// `nncomp-plant` arguments.
@@ -95,8 +99,29 @@ impl PlantFile {
         let file: Self = shared::load_layers(name, overlay)?;
         file.run.validate()?;
         shared::validate_log_level(&file.run)?;
-        let robot = robot_kinematics(&file.robot, &file.surface)?;
-        file.plant.validate(&file.run, &robot)?;
+        match file.robot.model {
+            RobotModel::FiveBar => {
+                let robot = robot_kinematics(&file.robot, &file.surface)?;
+                file.plant.validate(&file.run, &robot)?;
+            }
+            RobotModel::Urdf => {
+                file.plant.validate_for_arm(&file.run)?;
+                let (built, _) = with_arm(
+                    &file.robot,
+                    &file.surface,
+                    ArmSimOf {
+                        plant: &file.plant,
+                        run: &file.run,
+                        serve: None,
+                    },
+                )?;
+                built.map_err(|e| ConfigError::OutOfRange {
+                    key: "robot.home_q_rad",
+                    value: format!("{:?}", file.robot.home_q_rad),
+                    expected: format!("gives no start: {e}"),
+                })?;
+            }
+        }
         Ok(file)
     }
 }
@@ -167,14 +192,35 @@ pub fn plant_main(args: PlantArgs) -> ExitCode {
     };
     let realtime = process::apply(&file.plant.realtime);
     let p = &file.plant;
-    let outcome = match kind {
-        BridgeKind::Sim => serve(
+    let outcome = match (kind, file.robot.model) {
+        (BridgeKind::Sim, RobotModel::Urdf) => {
+            let serving = ArmSimOf {
+                plant: p,
+                run: &file.run,
+                serve: Some(Serving {
+                    ports,
+                    settings,
+                    stop: &stop,
+                }),
+            };
+            match with_arm(&file.robot, &file.surface, serving) {
+                Ok((Ok(outcome), _)) => outcome.expect("served"),
+                Ok((Err(e), _)) => return shared::fail(2, WHO, &e),
+                Err(e) => return shared::fail(2, WHO, &e.to_string()),
+            }
+        }
+        (BridgeKind::Mock, RobotModel::Urdf) => return shared::fail(
+            2,
+            WHO,
+            "--bridge mock mirrors the five-bar's two joints; a URDF arm runs on the sim bridge",
+        ),
+        (BridgeKind::Sim, RobotModel::FiveBar) => serve(
             SimBridge::new(sim::plant(&p.sim_params(), &file.kinematics(), &file.run)),
             ports,
             settings,
             &stop,
         ),
-        BridgeKind::Mock => {
+        (BridgeKind::Mock, RobotModel::FiveBar) => {
             let q0 = sim::initial_configuration(&file.kinematics(), p.initial_position_m)
                 .expect("validated config has a reachable start");
             serve(
@@ -221,8 +267,39 @@ struct Outcome {
     result: Result<(), RuntimeError>,
 }
 
+/// What serving a bridge takes besides the bridge.
+struct Serving<'a> {
+    ports: PlantPorts,
+    settings: crate::settings::RuntimeSettings,
+    stop: &'a std::sync::atomic::AtomicBool,
+}
+
+/// A URDF arm's simulated plant of `[plant]`, built at its joint count and
+/// served until stopped (or, without `serve`, only built: the check at
+/// load).
+struct ArmSimOf<'a> {
+    plant: &'a PlantConfig,
+    run: &'a RunConfig,
+    serve: Option<Serving<'a>>,
+}
+
+impl ArmVisitor for ArmSimOf<'_> {
+    type Output = Result<Option<Outcome>, String>;
+    fn visit<const N: usize, const P: usize>(
+        self,
+        arm: ConstrainedArm<N, P>,
+        _description: &ChainDescription,
+    ) -> Self::Output {
+        let bridge = ArmSim::new(arm, &self.plant.arm_params(), self.run.sample_period_s)
+            .map_err(|e| e.to_string())?;
+        Ok(self
+            .serve
+            .map(|s| serve(bridge, s.ports, s.settings, s.stop)))
+    }
+}
+
 /// Runs `bridge` behind the runtime until `stop`.
-fn serve<B: Bridge>(
+fn serve<B: Bridge<N>, const N: usize>(
     bridge: B,
     ports: PlantPorts,
     settings: crate::settings::RuntimeSettings,

@@ -176,6 +176,16 @@ pub const REALTIME_KEYS: RealtimeKeys = RealtimeKeys {
 };
 
 impl PlantConfig {
+    /// What a URDF arm's simulator takes of this section.
+    pub fn arm_params(&self) -> crate::sim::arm::ArmPlantConfig {
+        crate::sim::arm::ArmPlantConfig {
+            substeps: self.substeps,
+            initial_gap_m: self.initial_gap_m,
+            contact: self.contact,
+            sensors: self.sensors,
+        }
+    }
+
     /// What the simulator takes of this section.
     pub fn sim_params(&self) -> crate::sim::SimParams {
         crate::sim::SimParams {
@@ -210,19 +220,14 @@ impl PlantConfig {
     /// Checks every range of `[plant]`, the start position against the
     /// robot's kinematics included.
     pub fn validate(&self, run: &RunConfig, robot: &FiveBarKinematics) -> Result<(), ConfigError> {
-        check(
-            "plant.substeps",
-            self.substeps,
-            (1..=1000).contains(&self.substeps),
-            "must be in [1, 1000]",
-        )?;
+        self.validate_substeps()?;
         validate_dynamics(&self.dynamics, &DYNAMICS_KEYS)?;
         self.validate_surface_and_sensors()?;
         check(
             "plant.sensors.force_sensor",
             "\"six-axis\"",
             self.sensors.force_sensor == crate::sim::sensors::ForceSensor::Normal,
-            "is for a URDF arm in nncomp sim so far; the five-bar's sensor reads along the normal",
+            "is for a URDF arm; the five-bar's sensor reads along the normal",
         )?;
         let reachable = crate::sim::start_configuration(&self.sim_params(), robot).is_some();
         check(
@@ -231,6 +236,37 @@ impl PlantConfig {
             reachable,
             "is not reachable on the wall (or singular)",
         )?;
+        self.validate_runtime(run)
+    }
+
+    /// Checks what `[plant]` means for a URDF arm (`[robot] model =
+    /// "urdf"`): the substeps, the surface and sensors, the runtime's keys;
+    /// the five-bar's dynamics and start are not read, and only the
+    /// simulator carries an arm (`bridge = "mock"` mirrors the five-bar).
+    pub fn validate_for_arm(&self, run: &RunConfig) -> Result<(), ConfigError> {
+        self.validate_substeps()?;
+        self.validate_surface_and_sensors()?;
+        check(
+            "plant.bridge",
+            "\"mock\"",
+            self.bridge == BridgeKind::Sim,
+            "mirrors the five-bar's two joints; a URDF arm runs on `bridge = \"sim\"`",
+        )?;
+        self.validate_runtime(run)
+    }
+
+    fn validate_substeps(&self) -> Result<(), ConfigError> {
+        check(
+            "plant.substeps",
+            self.substeps,
+            (1..=1000).contains(&self.substeps),
+            "must be in [1, 1000]",
+        )
+    }
+
+    /// The runtime's keys: limit, safe torque, watchdog, hold, the mock's,
+    /// real time.
+    fn validate_runtime(&self, run: &RunConfig) -> Result<(), ConfigError> {
         check(
             "plant.torque_limit_nm",
             self.torque_limit_nm,

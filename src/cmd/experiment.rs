@@ -233,11 +233,11 @@ fn plot_both(
 pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
     let config = args.exp.config()?;
-    config
-        .require_five_bar(
-            "`nncomp run` (the two processes run the five-bar's two joints only so far)",
-        )
-        .map_err(|e| e.to_string())?;
+    if args.exp.csv.is_some() || args.plot.is_some() || args.exp.mcap.is_some() {
+        config
+            .require_five_bar("`nncomp run` with --csv, --plot or --mcap")
+            .map_err(|e| e.to_string())?;
+    }
     if args.exp.csv.is_some() || args.plot.is_some() {
         config
             .run

@@ -57,7 +57,7 @@ pub fn streams(o: &Observed, nn_enabled: bool) -> [Recorded; 3] {
         reserved: 0,
         torque_nm: padded([out.u[0], out.u[1]]),
     };
-    let telemetry = o.sample.telemetry(&TelemetryIds {
+    let telemetry = o.record.telemetry(&TelemetryIds {
         flags: if nn { telemetry_flags::NN_ACTIVE } else { 0 },
         command_sequence: o.k + 1,
         state_sequence: o.k,

@@ -15,36 +15,24 @@
 //! transport's, and the log only on rare events (the NN freezes, the
 //! contact phase changes) and once per `log_interval_s`.
 
-use nalgebra::{Vector1, Vector2};
-
 use nncomp_core::rt::clock::{monotonic_ns, Clock};
-use nncomp_core::trajectory::Desired;
 use nncomp_core::wire::{
-    command_flags, first, padded, state_flags, telemetry_flags, Checked, JointState, TorqueCommand,
-    LAYOUT_VERSION,
+    command_flags, state_flags, telemetry_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
 };
 
-use super::{ControllerError, ControllerLoop, JOINT_COUNT, LOG_TARGET};
-use crate::control_law::{ControlOutput, Measurement};
+use super::{ControllerError, ControllerLoop, LOG_TARGET};
+use crate::cycle_law::CycleLaw;
 use crate::phases::{Phase, PhaseChange};
-use crate::tracking::TelemetryIds;
+use crate::tracking::{Record, TelemetryIds};
 
 /// What step 1 read from the state.
 #[derive(Debug, Clone, Copy)]
 struct Reading {
-    meas: Measurement<2, 1>,
     /// The plant's stamp of the state to the controller's read of it, ns.
     age_ns: u64,
     /// The command's stamp to this read, if the state reports a command
     /// applied that no state reported before.
     round_trip_ns: Option<u64>,
-}
-
-/// What step 2 computed.
-#[derive(Debug, Clone, Copy)]
-struct Computed {
-    desired: Desired<1, 1>,
-    out: ControlOutput<2, 1, 1>,
 }
 
 /// What step 3 sent.
@@ -69,16 +57,6 @@ struct Times {
     in_hand_ns: u64,
     /// The torque computed.
     computed_ns: u64,
-}
-
-/// The controller's measurement from a joint state.
-fn measurement(state: &JointState) -> Measurement<2, 1> {
-    Measurement {
-        t_s: state.time_s,
-        q: Vector2::new(state.q_rad[0], state.q_rad[1]),
-        dq: Vector2::new(state.dq_rad_s[0], state.dq_rad_s[1]),
-        lambda: Vector1::new(state.contact_force_n),
-    }
 }
 
 /// Whether `state` says that the plant refused command `last_sent`, the
@@ -128,7 +106,7 @@ fn deadline_missed(lateness_ns: Option<u64>, execution_ns: u64, budget_ns: u64) 
     lateness_ns.is_some_and(|l| l + execution_ns > budget_ns)
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     /// One control cycle from `state` (see the module docs), started at
     /// `release_ns`. `lateness` is `None` in lockstep, where there is no
     /// deadline.
@@ -143,14 +121,14 @@ impl<C: Clock> ControllerLoop<C> {
         let Some(reading) = self.measure(state, read_ns)? else {
             return Ok(());
         };
-        let computed = self.compute(&reading.meas)?;
+        let computed = self.compute(state)?;
         let times = Times {
             release_ns,
             lateness_ns: lateness,
             in_hand_ns,
             computed_ns: self.clock.now_ns(),
         };
-        let published = self.publish(state, &computed.out)?;
+        let published = self.publish(state, &computed)?;
         self.account(state, &reading, &computed, &published, &times)
     }
 
@@ -174,10 +152,9 @@ impl<C: Clock> ControllerLoop<C> {
             // The plant's bridge had a transient fault before this state.
             self.counters.plant_bridge_faults += 1;
         }
-        let meas = measurement(state);
         if let Some(why) = self.settings.plausibility.check(
-            self.law.constraint_error_m(&meas.q),
-            first(&state.dq_rad_s),
+            self.law.constraint_error_m(state),
+            &state.dq_rad_s[..L::JOINTS as usize],
             state.time_s,
             self.last_used_time_s,
         ) {
@@ -187,7 +164,6 @@ impl<C: Clock> ControllerLoop<C> {
         self.implausible_in_row = 0;
         self.last_used_time_s = Some(state.time_s);
         Ok(Some(Reading {
-            meas,
             age_ns: read_ns.saturating_sub(state.stamp_ns),
             round_trip_ns: self
                 .round_trips
@@ -195,24 +171,18 @@ impl<C: Clock> ControllerLoop<C> {
         }))
     }
 
-    /// Step 2: the desired values at the measurement's time and the law,
-    /// eqs. (24)-(41).
-    fn compute(&mut self, meas: &Measurement<2, 1>) -> Result<Computed, ControllerError> {
-        let desired = self.trajectory.at(meas.t_s);
-        self.last_measurement = Some(*meas);
-        let out = self.law.update(meas, &desired)?;
-        Ok(Computed { desired, out })
+    /// Step 2: the measurement of `state`, the desired values at its time
+    /// and the law, eqs. (24)-(41).
+    fn compute(&mut self, state: &JointState) -> Result<Record, ControllerError> {
+        self.last_used_state = Some(*state);
+        Ok(self.law.step(state, state.time_s)?)
     }
 
     /// Step 3: the torque command `out.u` in answer to `state`.
-    fn publish(
-        &mut self,
-        state: &JointState,
-        out: &ControlOutput<2, 1, 1>,
-    ) -> Result<Published, ControllerError> {
+    fn publish(&mut self, state: &JointState, out: &Record) -> Result<Published, ControllerError> {
         self.command_sequence += 1;
         let stamp_ns = monotonic_ns();
-        let nn_active = self.law.compensator().is_some() && self.law.nn_frozen().is_none();
+        let nn_active = self.law.has_nn() && self.law.nn_frozen().is_none();
         self.report_law_events(state.time_s);
         let command = TorqueCommand {
             magic: TorqueCommand::MAGIC,
@@ -221,9 +191,9 @@ impl<C: Clock> ControllerLoop<C> {
             sequence: self.command_sequence,
             state_sequence: state.sequence,
             stamp_ns,
-            joint_count: JOINT_COUNT,
+            joint_count: L::JOINTS,
             reserved: 0,
-            torque_nm: padded([out.u[0], out.u[1]]),
+            torque_nm: out.u,
         };
         self.ports.publish(&command)?;
         let published_ns = self.clock.now_ns();
@@ -241,23 +211,18 @@ impl<C: Clock> ControllerLoop<C> {
         &mut self,
         state: &JointState,
         reading: &Reading,
-        computed: &Computed,
+        computed: &Record,
         published: &Published,
         times: &Times,
     ) -> Result<(), ControllerError> {
         let lateness_ns = times.lateness_ns.unwrap_or(0);
         let execution = published.published_ns.saturating_sub(times.release_ns);
-        let sample = self.tracker.add(
-            state.time_s,
-            &computed.desired,
-            state.contact_force_n,
-            &computed.out,
-        );
+        self.tracker.add_record(computed);
         let missed = deadline_missed(times.lateness_ns, execution, self.settings.budget_ns);
         let flags =
             telemetry_flags_for(published.nn_active, self.law.nn_frozen().is_some(), missed);
         // The sample's time and phase are the state's and the law's.
-        let telemetry = sample.telemetry(&TelemetryIds {
+        let telemetry = computed.telemetry(&TelemetryIds {
             flags,
             command_sequence: published.sequence,
             state_sequence: state.sequence,
@@ -265,7 +230,7 @@ impl<C: Clock> ControllerLoop<C> {
             nn_weight_norm: self.law.nn_weight_norm(),
             wake_lateness_ns: lateness_ns,
             execution_ns: execution,
-            contacts_lost: self.law.phases().map_or(0, |p| p.contacts_lost()),
+            contacts_lost: self.law.contacts_lost(),
         });
         self.ports.publish_telemetry(&telemetry)?;
         self.counters.cycles += 1;
@@ -343,6 +308,8 @@ fn log_phase_change(change: &PhaseChange) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::controller_loop::JOINT_COUNT;
+    use nncomp_core::wire::padded;
 
     fn state(flags: u16, last_command_sequence: u64) -> JointState {
         JointState {
@@ -360,15 +327,6 @@ mod tests {
             contact_force_n: 9.75,
             wrench: [0.0; 6],
         }
-    }
-
-    #[test]
-    fn the_measurement_is_the_state_s_time_angles_speeds_and_force() {
-        let m = measurement(&state(0, 0));
-        assert_eq!(m.t_s, 0.25);
-        assert_eq!(m.q, Vector2::new(1.5, -0.5));
-        assert_eq!(m.dq, Vector2::new(0.125, 2.0));
-        assert_eq!(m.lambda, Vector1::new(9.75));
     }
 
     #[test]

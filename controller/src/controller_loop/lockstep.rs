@@ -16,6 +16,7 @@ use nncomp_core::wire::{state_flags, JointState};
 
 use super::supervision::Silence;
 use super::{ControllerError, ControllerLoop, LOG_TARGET};
+use crate::cycle_law::CycleLaw;
 
 /// How the wait for the plant ended.
 // A joint state by value (232 bytes): boxing it would allocate per cycle.
@@ -50,7 +51,7 @@ pub(super) fn own_clock_samples(previous: Option<u64>, state: &JointState) -> u6
     }
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     pub(super) fn run_lockstep(
         &mut self,
         stop: &AtomicBool,

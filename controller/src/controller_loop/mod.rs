@@ -49,12 +49,11 @@ use nncomp_core::rt::clock::{monotonic_ns, Clock, MonotonicClock};
 use nncomp_core::rt::deadline::{DeadlineCounts, DeadlineSchedule};
 use nncomp_core::rt::stats::CycleTiming;
 use nncomp_core::settings::RunConfig;
-use nncomp_core::trajectory::SineTrajectory;
 use nncomp_core::transport::{ControllerPorts, Origin, TransportError};
 use nncomp_core::wire::{command_flags, JointState, WireError};
 
-use crate::build::FiveBarLaw;
-use crate::control_law::{ControlFault, Measurement};
+use crate::control_law::ControlFault;
+use crate::cycle_law::CycleLaw;
 use crate::plausibility::Implausible;
 use crate::settings::Mode;
 use crate::tracking::{Run, Tracker};
@@ -64,10 +63,10 @@ pub use stats::ControllerCounters;
 
 use stats::{Histograms, RoundTrips, Throttle, WARN_INTERVAL_NS};
 
-/// The number of joints this controller is configured for: the five-bar's
-/// two. A joint state of another `joint_count` is refused (counted in
-/// `states_rejected_joint_count`, warned about naming both counts), and
-/// every command carries it.
+/// The five-bar's joint count, the paper's controller's. A loop's own is
+/// its law's ([`CycleLaw::JOINTS`]): a joint state of another
+/// `joint_count` is refused (counted in `states_rejected_joint_count`,
+/// warned about naming both counts), and every command carries it.
 pub const JOINT_COUNT: u32 = 2;
 
 /// The target of every log event of the loop, whichever module says it:
@@ -113,17 +112,18 @@ pub struct ControllerReport {
     pub counters: ControllerCounters,
 }
 
-/// The controller daemon, generic over its clock so that the deadline
-/// accounting can be driven by a fake clock in tests.
-pub struct ControllerLoop<C: Clock = MonotonicClock> {
+/// The controller daemon around the law `L` of any robot (chosen once at
+/// load: the five-bar's, a URDF arm's), generic over its clock so that the
+/// deadline accounting can be driven by a fake clock in tests.
+pub struct ControllerLoop<L: CycleLaw, C: Clock = MonotonicClock> {
     run: RunConfig,
-    trajectory: SineTrajectory,
     clock: C,
-    law: FiveBarLaw,
+    /// The law with its desired motion.
+    law: L,
     /// The law's copy that the warm-up runs; its results are thrown away.
-    scratch_law: FiveBarLaw,
-    /// The last cycle's measurement, for the warm-up.
-    last_measurement: Option<Measurement<2, 1>>,
+    scratch_law: L,
+    /// The last cycle's joint state, for the warm-up.
+    last_used_state: Option<JointState>,
     ports: ControllerPorts,
     settings: ControllerSettings,
     tracker: Tracker,
@@ -165,26 +165,24 @@ pub struct ControllerLoop<C: Clock = MonotonicClock> {
     joint_count_warning: Throttle,
 }
 
-impl ControllerLoop<MonotonicClock> {
-    /// A controller loop on `CLOCK_MONOTONIC` for run `run` along
-    /// `trajectory`; allocates everything it will ever need.
+impl<L: CycleLaw> ControllerLoop<L, MonotonicClock> {
+    /// A controller loop on `CLOCK_MONOTONIC` for run `run` under `law`
+    /// (with its desired motion); allocates everything it will ever need.
     pub fn new(
         run: &RunConfig,
-        trajectory: SineTrajectory,
-        law: FiveBarLaw,
+        law: L,
         ports: ControllerPorts,
         settings: ControllerSettings,
     ) -> Self {
-        Self::with_clock(run, trajectory, law, ports, settings, MonotonicClock)
+        Self::with_clock(run, law, ports, settings, MonotonicClock)
     }
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     /// A controller loop on `clock`.
     pub fn with_clock(
         run: &RunConfig,
-        trajectory: SineTrajectory,
-        law: FiveBarLaw,
+        law: L,
         ports: ControllerPorts,
         settings: ControllerSettings,
         clock: C,
@@ -193,18 +191,17 @@ impl<C: Clock> ControllerLoop<C> {
         let settings_mode = settings.mode;
         Self {
             run: run.clone(),
-            trajectory,
             clock,
-            scratch_law: law.clone(),
-            law,
-            last_measurement: None,
-            ports,
-            tracker: Tracker::new(
+            tracker: law.tracker(
                 settings.window_from_s,
                 run.sample_period_s,
                 settings.cycles,
                 settings.record,
             ),
+            scratch_law: law.clone(),
+            law,
+            last_used_state: None,
+            ports,
             log_due: Throttle::since(settings.log_interval_ns, now),
             settings,
             counters: ControllerCounters::default(),
@@ -299,7 +296,7 @@ impl<C: Clock> ControllerLoop<C> {
             counters: self.counters,
             run: self
                 .tracker
-                .finish(preset, &self.run, self.counters.cycles, &self.law),
+                .finish(preset, &self.run, self.counters.cycles, &self.law.tally()),
         };
         (report, result)
     }

@@ -19,6 +19,7 @@ use nncomp_core::wire::JointState;
 
 use super::supervision::Silence;
 use super::{ControllerError, ControllerLoop, LOG_TARGET};
+use crate::cycle_law::CycleLaw;
 
 /// The counts of the whole run: those of the schedules before a plant's
 /// return (`before`) plus the current schedule's (`current`); only the
@@ -31,7 +32,7 @@ pub(super) fn carried(before: DeadlineCounts, current: DeadlineCounts) -> Deadli
     }
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     pub(super) fn run_realtime(
         &mut self,
         stop: &AtomicBool,
@@ -131,15 +132,16 @@ impl<C: Clock> ControllerLoop<C> {
     /// Touches what the next cycle will touch, so that it finds it in the
     /// caches: after a 1 ms sleep the law alone runs 1.6-2x slower at the
     /// median and 4-7x at p99 than back to back (benches/jitter.rs). Runs
-    /// the law on the last measurement in a scratch copy (no effect on the
-    /// real law) and lets the ports touch their queues without taking or
-    /// sending anything. Allocation-free.
+    /// the law on the last state in a scratch copy (no effect on the real
+    /// law), against the desired values a sample later, and lets the ports
+    /// touch their queues without taking or sending anything.
+    /// Allocation-free.
     fn warm_up(&mut self) {
         self.ports.warm_up();
-        if let Some(meas) = self.last_measurement {
+        if let Some(state) = self.last_used_state {
             self.scratch_law.clone_from(&self.law);
-            let desired = self.trajectory.at(meas.t_s + self.run.sample_period_s);
-            let _ = std::hint::black_box(self.scratch_law.update(&meas, &desired));
+            let ahead = state.time_s + self.run.sample_period_s;
+            let _ = std::hint::black_box(self.scratch_law.step(&state, ahead));
             self.counters.warm_ups += 1;
         }
     }

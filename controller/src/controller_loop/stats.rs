@@ -14,6 +14,7 @@ use nncomp_core::rt::stats::{CycleHistograms, CycleTiming, Percentiles};
 use nncomp_core::wire::{timing_flags, Checked, TimingPercentiles, TimingWindow, LAYOUT_VERSION};
 
 use super::{ControllerLoop, LOG_TARGET};
+use crate::cycle_law::CycleLaw;
 
 /// Warnings about a rare event (a deadline miss, a plant on its own clock)
 /// are logged at most this often, ns.
@@ -209,7 +210,7 @@ pub(super) fn timing_window(
     }
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     /// One structured event with the window's statistics (or, at the end,
     /// the whole run's), in the log and on the `timing` service; then a new
     /// window starts. The only logging the loop does on its own.

@@ -23,7 +23,8 @@ use nncomp_core::wire::{
 };
 
 use super::lockstep::Wait;
-use super::{ControllerError, ControllerLoop, JOINT_COUNT, LOG_TARGET};
+use super::{ControllerError, ControllerLoop, LOG_TARGET};
+use crate::cycle_law::CycleLaw;
 use crate::plausibility::Implausible;
 use crate::settings::{OnPlantLost, OnPlantReturn};
 
@@ -102,7 +103,7 @@ fn process_words(alive: bool) -> &'static str {
     }
 }
 
-impl<C: Clock> ControllerLoop<C> {
+impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     /// The plant is lost: command the safe torque, then exit (returns the
     /// error) or wait for a plant to publish again (returns its first state;
     /// `None` if stopped meanwhile). Not real-time: the loop has stopped.
@@ -199,7 +200,7 @@ impl<C: Clock> ControllerLoop<C> {
             sequence: self.command_sequence,
             state_sequence: self.last_state_sequence.unwrap_or(0),
             stamp_ns: monotonic_ns(),
-            joint_count: JOINT_COUNT,
+            joint_count: L::JOINTS,
             reserved: 0,
             torque_nm: [0.0; MAX_JOINTS],
         };

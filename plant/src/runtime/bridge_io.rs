@@ -10,10 +10,10 @@
 //! state with `FAULT` and stop.
 
 use nncomp_core::rt::clock::monotonic_ns;
-use nncomp_core::wire::{padded, state_flags, Checked, JointState, LAYOUT_VERSION};
+use nncomp_core::wire::state_flags;
 
-use super::{reading_flags, PlantRuntime, RuntimeError, Torque};
-use crate::bridge::{wire_joint_count, Bridge, Fault, MAX_TRANSIENT_IN_ROW};
+use super::{PlantRuntime, RuntimeError, Torque};
+use crate::bridge::{Bridge, Fault, MAX_TRANSIENT_IN_ROW};
 
 impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
     /// The safe torque for the state of the last reading (the damping uses
@@ -105,7 +105,7 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
                 self.counters.samples += 1;
                 self.transient_in_row = 0;
                 self.flags = (self.flags & !(state_flags::IN_CONTACT | state_flags::WRENCH_VALID))
-                    | reading_flags(&m);
+                    | m.flags();
                 Ok(true)
             }
             Ok(_) => Err(self.fatal(Fault::Fatal("the bridge read a non-finite state"))),
@@ -146,22 +146,12 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
 
     /// Publishes the last good reading with the current flags.
     pub(super) fn publish(&mut self) -> Result<(), RuntimeError> {
-        let m = &self.last;
-        let state = JointState {
-            magic: JointState::MAGIC,
-            layout_version: LAYOUT_VERSION,
-            flags: self.flags,
-            sequence: self.sequence,
-            last_command_sequence: self.last_processed,
-            stamp_ns: monotonic_ns(),
-            time_s: m.time_s,
-            joint_count: wire_joint_count::<N>(),
-            reserved: 0,
-            q_rad: padded(m.q_rad),
-            dq_rad_s: padded(m.dq_rad_s),
-            contact_force_n: m.contact_force_n,
-            wrench: m.wrench.unwrap_or([0.0; 6]),
-        };
+        let state = self.last.joint_state(
+            self.flags,
+            self.sequence,
+            self.last_processed,
+            monotonic_ns(),
+        );
         self.ports.publish(&state)?;
         self.counters.states_published += 1;
         Ok(())

@@ -150,7 +150,7 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
             sequence: 0,
             reference: 0,
             last_processed: 0,
-            flags: reading_flags(&last),
+            flags: last.flags(),
             held: Torque::Safe,
             transient_in_row: 0,
             safe_next: false,
@@ -402,16 +402,4 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
             Silence::Safe => Torque::Safe,
         }
     }
-}
-
-/// The flags a reading sets by itself: `IN_CONTACT` and `WRENCH_VALID`.
-fn reading_flags<const N: usize>(m: &Measured<N>) -> u16 {
-    let mut flags = 0;
-    if m.in_contact {
-        flags |= state_flags::IN_CONTACT;
-    }
-    if m.wrench.is_some() {
-        flags |= state_flags::WRENCH_VALID;
-    }
-    flags
 }

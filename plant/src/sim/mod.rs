@@ -9,6 +9,7 @@
 //! directly, so a lockstep run through both processes computes the same
 //! numbers to the last bit.
 
+pub mod arm;
 pub mod compliant;
 pub mod contact;
 pub mod integrator;
@@ -241,18 +242,18 @@ impl Bridge for SimBridge {
     /// safe: a bounded number of flops, no allocation.
     fn write(&mut self, torque_nm: [f64; 2]) -> Result<(), Fault> {
         let u = Vector2::new(torque_nm[0], torque_nm[1]);
-        self.plant
-            .step(&u)
-            .map(|_| ())
-            .map_err(|fault| match fault {
-                PlantFault::NonFiniteTorque(_) => {
-                    Fault::Fatal("non-finite torque reached the simulator")
-                }
-                PlantFault::Singular { .. } => {
-                    Fault::Fatal("singular dynamics (M or J M^-1 J^T not invertible)")
-                }
-                PlantFault::Diverged { .. } => Fault::Fatal("the simulated state diverged"),
-            })
+        self.plant.step(&u).map(|_| ()).map_err(bridge_fault)
+    }
+}
+
+/// The bridge's fault for a simulator's: every one is fatal.
+pub(crate) fn bridge_fault(fault: PlantFault) -> Fault {
+    match fault {
+        PlantFault::NonFiniteTorque(_) => Fault::Fatal("non-finite torque reached the simulator"),
+        PlantFault::Singular { .. } => {
+            Fault::Fatal("singular dynamics (M or J M^-1 J^T not invertible)")
+        }
+        PlantFault::Diverged { .. } => Fault::Fatal("the simulated state diverged"),
     }
 }
 
