@@ -25,7 +25,7 @@ use nncomp_controller::control_law::{ControlOutput, Measurement};
 use nncomp_controller::cycle_law::ArmCycle;
 use nncomp_controller::phases::Phase;
 use nncomp_controller::settings::ControllerConfig;
-use nncomp_controller::tracking::{Summary, Tracker};
+use nncomp_controller::tracking::{Record, Run, Summary, Tracker};
 use nncomp_core::arm_setup::{check_arm, with_arm, ArmVisitor};
 use nncomp_core::model::chain::ChainDescription;
 use nncomp_core::model::constrained_arm::ConstrainedArm;
@@ -179,28 +179,27 @@ impl<const N: usize, const P: usize> ArmLoop<N, P> {
         Ok(ArmStep { meas, desired, out })
     }
 
-    /// Runs `duration_s` and summarises the errors over
+    /// Runs `run.duration_s` and summarises the errors over
     /// `[window_from_s, duration_s]` with the controller's tracker, the
-    /// daemon's code.
-    pub fn run_summary(
+    /// daemon's code; with `record`, every sample is kept.
+    pub fn run_tracked(
         &mut self,
         preset: &str,
         run: &RunConfig,
         window_from_s: f64,
-    ) -> Result<Summary, SimError> {
+        record: bool,
+    ) -> Result<Run, SimError> {
         use nncomp_controller::cycle_law::CycleLaw;
         let cycles = run.cycle_count();
         let mut tracker: Tracker =
             self.controller
-                .tracker(window_from_s, self.sample_period_s, cycles, false);
+                .tracker(window_from_s, self.sample_period_s, cycles, record);
         for _ in 0..cycles {
             let step = self.step()?;
             tracker.add(step.meas.t_s, &step.desired, step.meas.lambda[0], &step.out);
         }
         self.controller.check_contact_made()?;
-        Ok(tracker
-            .finish(preset, run, cycles, &self.controller.tally())
-            .summary)
+        Ok(tracker.finish(preset, run, cycles, &self.controller.tally()))
     }
 
     /// Runs `duration_s` and summarises the errors over
@@ -211,8 +210,8 @@ impl<const N: usize, const P: usize> ArmLoop<N, P> {
             sample_period_s: self.sample_period_s,
             ..RunConfig::default()
         };
-        self.run_summary("", &run, window_from_s)
-            .map(|s| ArmSummary::of(&s))
+        self.run_tracked("", &run, window_from_s, false)
+            .map(|r| ArmSummary::of(&r.summary))
     }
 }
 
@@ -320,10 +319,11 @@ struct RunArm<'a> {
     preset: &'a str,
     window_from_s: f64,
     run: bool,
+    record: bool,
 }
 
 impl ArmVisitor for RunArm<'_> {
-    type Output = Result<Option<Summary>, String>;
+    type Output = Result<Option<Run>, String>;
     fn visit<const N: usize, const P: usize>(
         self,
         arm: ConstrainedArm<N, P>,
@@ -343,7 +343,7 @@ impl ArmVisitor for RunArm<'_> {
         if !self.run {
             return Ok(None);
         }
-        lp.run_summary(self.preset, &c.run, self.window_from_s)
+        lp.run_tracked(self.preset, &c.run, self.window_from_s, self.record)
             .map(Some)
             .map_err(|e| e.to_string())
     }
@@ -362,6 +362,7 @@ pub fn validate_urdf_config(config: &Config) -> Result<(), ConfigError> {
             preset: "",
             window_from_s: 0.0,
             run: false,
+            record: false,
         },
     )?;
     built.map(|_| ()).map_err(|e| ConfigError::OutOfRange {
@@ -374,7 +375,18 @@ pub fn validate_urdf_config(config: &Config) -> Result<(), ConfigError> {
 /// `nncomp sim` for a `[robot] model = "urdf"` configuration: the arm in
 /// one process for `run.duration_s`, errors over `[window_from_s, end]`.
 pub fn simulate_urdf(config: &Config, preset: &str, window_from_s: f64) -> Result<ArmRun, String> {
-    let (summary, joints) = with_arm(
+    simulate_urdf_recorded(config, preset, window_from_s, false).map(|(run, _)| run)
+}
+
+/// [`simulate_urdf`], with every sample's record when `record` (the
+/// vector is allocated once, before the loop).
+pub fn simulate_urdf_recorded(
+    config: &Config,
+    preset: &str,
+    window_from_s: f64,
+    record: bool,
+) -> Result<(ArmRun, Vec<Record>), String> {
+    let (run, joints) = with_arm(
         &config.robot,
         &config.surface,
         RunArm {
@@ -382,16 +394,19 @@ pub fn simulate_urdf(config: &Config, preset: &str, window_from_s: f64) -> Resul
             preset,
             window_from_s,
             run: true,
+            record,
         },
     )
     .map_err(|e| e.to_string())?;
-    Ok(ArmRun {
+    let run = run?.expect("a run");
+    let arm_run = ArmRun {
         preset: preset.to_owned(),
         robot: "urdf",
         joints,
         nn: config.controller.nn.enabled,
         duration_s: config.run.duration_s,
         window_from_s,
-        summary: ArmSummary::of(&summary?.expect("a run")),
-    })
+        summary: ArmSummary::of(&run.summary),
+    };
+    Ok((arm_run, run.records))
 }

@@ -10,7 +10,8 @@ use plotters::prelude::*;
 pub use nncomp_controller::report::*;
 pub use nncomp_core::cli::realtime_text;
 
-use nncomp_controller::tracking::Sample;
+use nncomp_controller::tracking::Record;
+use nncomp_core::wire;
 
 /// One line of a figure.
 pub struct Series<'a> {
@@ -39,20 +40,42 @@ pub fn plot_lines(path: &Path, caption: &str, y_label: &str, series: &[Series]) 
 
 /// Writes the three figures into `dir` and returns their paths:
 /// `position_error.svg` and `force_error.svg` (with and without the NN, the
-/// paper's Figs. 3-4 and 6-7) and `nn_output.svg` (v1 and v2, Figs. 5 and 8).
+/// paper's Figs. 3-4 and 6-7) and `nn_output.svg` (the NN's output per
+/// joint, v1 and v2 for the five-bar: Figs. 5 and 8). Any robot's records:
+/// the position error is the first free coordinate's (along the path).
 pub fn plot_figures(
     dir: &Path,
     title: &str,
-    with_nn: &[Sample],
-    without_nn: &[Sample],
+    with_nn: &[Record],
+    without_nn: &[Record],
 ) -> io::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;
-    let pick = |samples: &[Sample], f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
+    let pick = |records: &[Record], f: &dyn Fn(&Record) -> f64| -> Vec<(f64, f64)> {
         // Every 10th sample is plenty for a 12 s figure and keeps the SVG small.
-        samples.iter().step_by(10).map(|s| (s.t, f(s))).collect()
+        records.iter().step_by(10).map(|r| (r.t, f(r))).collect()
     };
     let blue = RGBColor(31, 119, 180);
     let orange = RGBColor(255, 127, 14);
+    // The joints' colours, the five-bar's two first.
+    const JOINT_COLOURS: [RGBColor; wire::MAX_JOINTS] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+    ];
+    const JOINT_LABELS: [&str; wire::MAX_JOINTS] = ["v1", "v2", "v3", "v4", "v5", "v6", "v7", "v8"];
+    let joints = with_nn.first().map_or(2, |r| r.joints as usize);
+    let nn_series = (0..joints.min(wire::MAX_JOINTS))
+        .map(|j| Series {
+            label: JOINT_LABELS[j],
+            color: JOINT_COLOURS[j],
+            points: pick(with_nn, &|r| r.v[j]),
+        })
+        .collect();
     let figures = [
         (
             "position_error.svg",
@@ -62,12 +85,12 @@ pub fn plot_figures(
                 Series {
                     label: "with NN",
                     color: blue,
-                    points: pick(with_nn, |s| s.e_p * 1e3),
+                    points: pick(with_nn, &|r| r.e_p[0] * 1e3),
                 },
                 Series {
                     label: "without NN",
                     color: orange,
-                    points: pick(without_nn, |s| s.e_p * 1e3),
+                    points: pick(without_nn, &|r| r.e_p[0] * 1e3),
                 },
             ],
         ),
@@ -79,12 +102,12 @@ pub fn plot_figures(
                 Series {
                     label: "with NN",
                     color: blue,
-                    points: pick(with_nn, |s| s.force_error),
+                    points: pick(with_nn, &|r| r.force_error),
                 },
                 Series {
                     label: "without NN",
                     color: orange,
-                    points: pick(without_nn, |s| s.force_error),
+                    points: pick(without_nn, &|r| r.force_error),
                 },
             ],
         ),
@@ -92,18 +115,7 @@ pub fn plot_figures(
             "nn_output.svg",
             format!("{title}: NN output v"),
             "v [N m]",
-            vec![
-                Series {
-                    label: "v1",
-                    color: blue,
-                    points: pick(with_nn, |s| s.v1),
-                },
-                Series {
-                    label: "v2",
-                    color: orange,
-                    points: pick(with_nn, |s| s.v2),
-                },
-            ],
+            nn_series,
         ),
     ];
     let mut written = Vec::new();

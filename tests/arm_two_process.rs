@@ -177,3 +177,50 @@ fn a_controller_for_three_joints_refuses_a_plant_of_six_and_says_why() {
 fn number(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("`{key}` in {v}"))
 }
+
+#[test]
+fn a_urdf_arm_s_csv_has_a_column_per_joint_equals_sim_s_and_plots() {
+    let _ipc = shared();
+    let scratch = Scratch::new(&instance("arm-csv"));
+    let (run_csv, sim_csv) = (scratch.path("run.csv"), scratch.path("sim.csv"));
+    let args = ["--preset", "planar3-wall", "--duration", "0.5"];
+    let mut run_args = vec!["run", "--lockstep", "--json", "--csv"];
+    let run_csv_text = run_csv.display().to_string();
+    run_args.push(&run_csv_text);
+    run_args.extend_from_slice(&args);
+    run_ok(&scratch, "run-csv", NNCOMP, &run_args);
+    let sim_csv_text = sim_csv.display().to_string();
+    let mut sim_args = vec!["--csv", sim_csv_text.as_str()];
+    sim_args.extend_from_slice(&args);
+    sim(&scratch, "sim-csv", &sim_args);
+    let (a, b) = (
+        std::fs::read_to_string(&run_csv).expect("the run's CSV"),
+        std::fs::read_to_string(&sim_csv).expect("sim's CSV"),
+    );
+    assert_eq!(
+        a.lines().next(),
+        Some(
+            "t,r_p1,r_p2,r_pd1,r_pd2,lambda,lambda_d,e_p1,e_p2,force_error,s1,s2,\
+             v1,v2,v3,u1,u2,u3,phase"
+        ),
+        "3 joints, 2 free coordinates"
+    );
+    assert_eq!(a, b, "the two processes' CSV is sim's, byte for byte");
+    let rows = nncomp::report::read_records_csv(&run_csv).expect("reads back");
+    assert_eq!(rows.len(), 500);
+    assert!(rows.iter().all(|r| r.joints == 3 && r.tasks == 2));
+    assert!(
+        rows.iter().any(|r| r.u[2] != 0.0),
+        "joint 3's torque is there"
+    );
+    let figures = scratch.path("figures");
+    let figures_text = figures.display().to_string();
+    run_ok(
+        &scratch,
+        "plot",
+        NNCOMP,
+        &["plot", "--csv", &run_csv_text, "--out", &figures_text],
+    );
+    let nn = std::fs::read_to_string(figures.join("nn_output.svg")).expect("the NN figure");
+    assert!(nn.contains("v3"), "one series per joint");
+}

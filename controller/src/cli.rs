@@ -304,7 +304,7 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         tracing::error!(error = %e, "controller stopped early; the safe command was sent");
     }
     if let Some(path) = &args.csv {
-        if let Err(e) = report::write_csv(path, &report.run.samples) {
+        if let Err(e) = report::write_records_csv(path, &report.run.records) {
             tracing::error!(path = %path.display(), error = %e, "cannot write the CSV");
         }
     }

@@ -82,6 +82,18 @@ impl Phase {
         }
     }
 
+    /// The phase of a telemetry code, `None` for a code that is none.
+    pub fn from_wire(code: u32) -> Option<Self> {
+        [
+            Phase::Approach,
+            Phase::Transfer,
+            Phase::Contact,
+            Phase::Released,
+        ]
+        .into_iter()
+        .find(|p| p.wire() == code)
+    }
+
     /// Whether the paper's law computes the torque in this phase.
     pub fn is_law(self) -> bool {
         matches!(self, Phase::Transfer | Phase::Contact)

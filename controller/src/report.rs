@@ -8,7 +8,7 @@ use std::path::Path;
 use nncomp_core::cli::realtime_text;
 use nncomp_core::rt::stats::CycleTiming;
 
-use crate::tracking::{Sample, Summary};
+use crate::tracking::{Record, Sample, Summary};
 
 /// Header of the CSV time series; one column per [`Sample`] field, SI units.
 pub const CSV_HEADER: &str = "t,r_p,r_pd,lambda,lambda_d,e_p,force_error,s,v1,v2,u1,u2,phase";
@@ -225,6 +225,158 @@ pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
             u2: v[11],
             phase: phase as u32,
         });
+    }
+    Ok(out)
+}
+
+/// Whether records of `joints` joints and `tasks` free coordinates are the
+/// five-bar's shape, whose CSV is [`CSV_HEADER`]'s.
+fn five_bar_shape(joints: u32, tasks: u32) -> bool {
+    joints == 2 && tasks == 1
+}
+
+/// The CSV header of any robot's records: [`CSV_HEADER`] for the
+/// five-bar's shape (2 joints, 1 free coordinate); otherwise the same
+/// columns numbered, one per free coordinate (`r_p1 .. r_pP`, `r_pd*`,
+/// `e_p*`, `s*`) and per joint (`v1 .. vN`, `u1 .. uN`):
+/// `t,r_p1..,r_pd1..,lambda,lambda_d,e_p1..,force_error,s1..,v1..,u1..,phase`.
+pub fn records_csv_header(joints: u32, tasks: u32) -> String {
+    if five_bar_shape(joints, tasks) {
+        return CSV_HEADER.to_owned();
+    }
+    let numbered =
+        |name: &str, n: u32| -> Vec<String> { (1..=n).map(|i| format!("{name}{i}")).collect() };
+    let mut columns = vec!["t".to_owned()];
+    columns.extend(numbered("r_p", tasks));
+    columns.extend(numbered("r_pd", tasks));
+    columns.extend(["lambda".to_owned(), "lambda_d".to_owned()]);
+    columns.extend(numbered("e_p", tasks));
+    columns.push("force_error".to_owned());
+    columns.extend(numbered("s", tasks));
+    columns.extend(numbered("v", joints));
+    columns.extend(numbered("u", joints));
+    columns.push("phase".to_owned());
+    columns.join(",")
+}
+
+/// Writes one record as a CSV row (the columns of
+/// [`records_csv_header`] for its shape).
+pub fn write_record_row(w: &mut impl Write, r: &Record) -> io::Result<()> {
+    if five_bar_shape(r.joints, r.tasks) {
+        return write_csv_row(w, &r.sample());
+    }
+    let (n, p) = (r.joints as usize, r.tasks as usize);
+    let mut row = Vec::with_capacity(4 + 4 * p + 2 * n);
+    row.push(r.t);
+    row.extend_from_slice(&r.r_p[..p]);
+    row.extend_from_slice(&r.r_pd[..p]);
+    row.extend([r.lambda, r.lambda_d]);
+    row.extend_from_slice(&r.e_p[..p]);
+    row.push(r.force_error);
+    row.extend_from_slice(&r.s[..p]);
+    row.extend_from_slice(&r.v[..n]);
+    row.extend_from_slice(&r.u[..n]);
+    for v in row {
+        write!(w, "{v},")?;
+    }
+    writeln!(w, "{}", r.phase)
+}
+
+/// Writes any robot's records as CSV ([`records_csv_header`]; the
+/// five-bar's are [`write_csv`]'s, byte for byte).
+pub fn write_records_csv(path: &Path, records: &[Record]) -> io::Result<()> {
+    let mut w = io::BufWriter::new(std::fs::File::create(path)?);
+    let (joints, tasks) = records.first().map_or((2, 1), |r| (r.joints, r.tasks));
+    writeln!(w, "{}", records_csv_header(joints, tasks))?;
+    for r in records {
+        write_record_row(&mut w, r)?;
+    }
+    w.flush()
+}
+
+/// Reads a CSV of any robot's records ([`write_records_csv`], `nncomp
+/// record --csv`): the five-bar's header, or a numbered one whose shape
+/// it infers from the `v*` and `r_p*` columns.
+pub fn read_records_csv(path: &Path) -> io::Result<Vec<Record>> {
+    let text = std::fs::read_to_string(path)?;
+    let bad = |line: usize, why: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}:{line}: {why}", path.display()),
+        )
+    };
+    let header = text.lines().next().unwrap_or_default().trim();
+    if header == CSV_HEADER {
+        let samples = read_csv(path)?;
+        return Ok(samples.iter().map(Record::from_sample).collect());
+    }
+    let count = |prefix: &str| {
+        header
+            .split(',')
+            .filter(|c| {
+                c.strip_prefix(prefix)
+                    .is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()))
+            })
+            .count() as u32
+    };
+    let (joints, tasks) = (count("v"), count("r_p"));
+    let max = nncomp_core::wire::MAX_JOINTS as u32;
+    if !(1..=max).contains(&joints)
+        || !(1..=max).contains(&tasks)
+        || header != records_csv_header(joints, tasks)
+    {
+        return Err(bad(
+            1,
+            &format!("expected the header `{CSV_HEADER}` or a robot's numbered one"),
+        ));
+    }
+    let (n, p) = (joints as usize, tasks as usize);
+    let fields = 5 + 4 * p + 2 * n;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|f| f.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(i + 1, &e.to_string()))?;
+        if v.len() != fields {
+            return Err(bad(
+                i + 1,
+                &format!("expected {fields} fields, found {}", v.len()),
+            ));
+        }
+        let phase = v[fields - 1];
+        if !(phase >= 0.0 && phase <= f64::from(u32::MAX) && phase.fract() == 0.0) {
+            return Err(bad(i + 1, &format!("phase {phase} is not a phase code")));
+        }
+        let mut r = Record {
+            t: v[0],
+            joints,
+            tasks,
+            ..Record::default()
+        };
+        let mut at = 1;
+        let mut take = |slots: &mut [f64], k: usize| {
+            slots[..k].copy_from_slice(&v[at..at + k]);
+            at += k;
+        };
+        take(&mut r.r_p, p);
+        take(&mut r.r_pd, p);
+        let mut pair = [0.0; 2];
+        take(&mut pair, 2);
+        (r.lambda, r.lambda_d) = (pair[0], pair[1]);
+        take(&mut r.e_p, p);
+        let mut one = [0.0; 1];
+        take(&mut one, 1);
+        r.force_error = one[0];
+        take(&mut r.s, p);
+        take(&mut r.v, n);
+        take(&mut r.u, n);
+        r.phase = phase as u32;
+        out.push(r);
     }
     Ok(out)
 }

@@ -11,7 +11,6 @@ use nncomp_core::trajectory::Desired;
 use nncomp_core::wire::{Checked, Telemetry, LAYOUT_VERSION, MAX_JOINTS, MAX_TASK_COORDINATES};
 
 use crate::control_law::{ControlLaw, ControlOutput};
-use crate::phases::Phase;
 
 /// One row of the recorded time series (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
@@ -90,8 +89,9 @@ impl Sample {
 
 /// One cycle of any robot in the wire's sizes: `joints` joints, `tasks`
 /// free task coordinates, the slots above them 0. What the telemetry
-/// carries; [`Record::sample`] is its CSV row. Allocation-free, `Copy`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// carries; [`Record::sample`] is the five-bar's CSV row. Allocation-free,
+/// `Copy`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Record {
     /// Time in s.
     pub t: f64,
@@ -119,8 +119,8 @@ pub struct Record {
     pub v: [f64; MAX_JOINTS],
     /// Torque command per joint, N m.
     pub u: [f64; MAX_JOINTS],
-    /// Contact phase.
-    pub phase: Phase,
+    /// Contact phase, the telemetry's code (`nncomp_core::wire::phase`).
+    pub phase: u32,
 }
 
 /// `values` in the first slots of a wire array, the rest 0.
@@ -154,8 +154,47 @@ impl Record {
             force_error: lambda - desired.lambda_d[0],
             v: slots(&out.v),
             u: slots(&out.u),
-            phase: out.phase,
+            phase: out.phase.wire(),
         }
+    }
+
+    /// The record a telemetry sample carries: the inverse of
+    /// [`Record::telemetry`].
+    pub fn from_telemetry(t: &Telemetry) -> Self {
+        Self {
+            t: t.time_s,
+            joints: t.joint_count,
+            tasks: t.task_count,
+            r_p: t.r_p,
+            r_pd: t.r_pd,
+            e_p: t.e_p,
+            s: t.s,
+            r_f: 0.0,
+            lambda: t.lambda_n,
+            lambda_d: t.lambda_d_n,
+            force_error: t.force_error_n,
+            v: t.v_nm,
+            u: t.u_nm,
+            phase: t.phase,
+        }
+    }
+
+    /// The record of a five-bar CSV row (2 joints, 1 free coordinate;
+    /// `r_f` is not in the row: 0).
+    pub fn from_sample(s: &Sample) -> Self {
+        let mut r = Self {
+            t: s.t,
+            joints: 2,
+            tasks: 1,
+            lambda: s.lambda,
+            lambda_d: s.lambda_d,
+            force_error: s.force_error,
+            phase: s.phase,
+            ..Self::default()
+        };
+        (r.r_p[0], r.r_pd[0], r.e_p[0], r.s[0]) = (s.r_p, s.r_pd, s.e_p, s.s);
+        (r.v[0], r.v[1], r.u[0], r.u[1]) = (s.v1, s.v2, s.u1, s.u2);
+        r
     }
 
     /// The CSV row: the first free coordinate and the first two joints
@@ -174,7 +213,7 @@ impl Record {
             v2: self.v[1],
             u1: self.u[0],
             u2: self.u[1],
-            phase: self.phase.wire(),
+            phase: self.phase,
         }
     }
 
@@ -204,7 +243,7 @@ impl Record {
             nn_weight_norm: ids.nn_weight_norm,
             wake_lateness_ns: ns(ids.wake_lateness_ns),
             execution_ns: ns(ids.execution_ns),
-            phase: self.phase.wire(),
+            phase: self.phase,
             contacts_lost: ids.contacts_lost,
         }
     }
@@ -368,8 +407,12 @@ impl WindowStats {
 pub struct Run {
     /// The summary numbers.
     pub summary: Summary,
-    /// Every sample, when recording was asked for (empty otherwise).
+    /// Every sample's CSV row of the first free coordinate and the first
+    /// two joints (all of the five-bar), when recording was asked for
+    /// (empty otherwise).
     pub samples: Vec<Sample>,
+    /// Every sample in full (any robot), when recording was asked for.
+    pub records: Vec<Record>,
 }
 
 /// Accumulates the tracking statistics (and optionally the samples) of a
@@ -385,7 +428,7 @@ pub struct Tracker {
     arm: bool,
     window_from_s: f64,
     period_s: f64,
-    samples: Vec<Sample>,
+    records: Vec<Record>,
     record: bool,
 }
 
@@ -399,7 +442,7 @@ impl Tracker {
             arm: false,
             window_from_s,
             period_s,
-            samples: Vec::with_capacity(if record { cycles as usize } else { 0 }),
+            records: Vec::with_capacity(if record { cycles as usize } else { 0 }),
             record,
         }
     }
@@ -433,8 +476,8 @@ impl Tracker {
     pub fn add_record(&mut self, record: &Record) {
         let in_window = record.t >= self.window_from_s - 1e-9 * self.period_s;
         self.stats.add(record, self.path, in_window);
-        if self.record && self.samples.len() < self.samples.capacity() {
-            self.samples.push(record.sample());
+        if self.record && self.records.len() < self.records.capacity() {
+            self.records.push(*record);
         }
     }
 
@@ -470,7 +513,8 @@ impl Tracker {
                     torque_max_nm: stats.torque_max,
                 }),
             },
-            samples: self.samples,
+            samples: self.records.iter().map(Record::sample).collect(),
+            records: self.records,
         }
     }
 }
@@ -491,7 +535,7 @@ mod tests {
             e_f: SVector::repeat(0.0),
             s: SVector::from_fn(|i, _| ramp(i, 0.75)),
             r_f: SVector::repeat(-0.125),
-            phase: Phase::Contact,
+            phase: crate::phases::Phase::Contact,
         }
     }
 

@@ -116,7 +116,7 @@ pub enum RobotModel {
     #[default]
     FiveBar,
     /// A serial arm from its URDF (`urdf`, `tool_link`, ...): in
-    /// `nncomp sim` only so far (docs/ROBOTS.md).
+    /// `nncomp sim` and through both processes (docs/ROBOTS.md).
     Urdf,
 }
 
@@ -213,9 +213,8 @@ pub fn robot_kinematics(
         "robot.model",
         "\"urdf\"",
         robot.model == RobotModel::FiveBar,
-        "runs in `nncomp sim` only so far: the two processes (nncomp run, \
-         nncomp-plant, nncomp-controller) run the five-bar's two joints only; \
-         the wire (layout 3) has the slots for up to 8 (docs/ROBOTS.md)",
+        "is not the five-bar: its closed-form kinematics are asked for here \
+         (docs/ROBOTS.md says what a URDF arm runs in)",
     )?;
     if let Some(g) = robot.gravity_m_s2 {
         check(

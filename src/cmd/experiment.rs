@@ -137,12 +137,34 @@ pub(crate) fn run_sim(args: &SimArgs) -> Result<(), String> {
 /// `nncomp sim` for a URDF arm: one run, its summary (a table, or one
 /// JSON object with `--json`).
 fn run_sim_urdf(config: &Config, args: &SimArgs) -> Result<(), String> {
-    if args.exp.csv.is_some() || args.exp.mcap.is_some() || args.plot.is_some() {
+    use nncomp::arm_loop::simulate_urdf_recorded;
+    if args.exp.mcap.is_some() {
         config
-            .require_five_bar("--csv, --plot or --mcap")
+            .require_five_bar("--mcap")
             .map_err(|e| e.to_string())?;
     }
-    let run = nncomp::arm_loop::simulate_urdf(config, &args.exp.preset, args.exp.from)?;
+    let (preset, from) = (&args.exp.preset, args.exp.from);
+    let record = args.exp.csv.is_some() || args.plot.is_some();
+    let (run, records) = simulate_urdf_recorded(config, preset, from, record)?;
+    if let Some(path) = &args.exp.csv {
+        report::write_records_csv(path, &records)
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    }
+    if let Some(dir) = &args.plot {
+        let mut other = config.clone();
+        other.controller.nn.enabled = !config.controller.nn.enabled;
+        let (_, other_records) = simulate_urdf_recorded(&other, preset, from, true)?;
+        let (with_nn, without_nn) = if config.controller.nn.enabled {
+            (&records, &other_records)
+        } else {
+            (&other_records, &records)
+        };
+        for p in
+            report::plot_figures(dir, preset, with_nn, without_nn).map_err(|e| e.to_string())?
+        {
+            eprintln!("wrote {}", p.display());
+        }
+    }
     if args.exp.json {
         println!(
             "{}",
@@ -218,9 +240,9 @@ fn plot_both(
     let other_run =
         sim::simulate(&other, &args.exp.preset, args.exp.from, true).map_err(|e| e.to_string())?;
     let (with_nn, without_nn) = if config.controller.nn.enabled {
-        (&run.samples, &other_run.samples)
+        (&run.records, &other_run.records)
     } else {
-        (&other_run.samples, &run.samples)
+        (&other_run.records, &run.records)
     };
     let paths = report::plot_figures(dir, &args.exp.preset, with_nn, without_nn)
         .map_err(|e| e.to_string())?;
@@ -233,9 +255,9 @@ fn plot_both(
 pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
     let config = args.exp.config()?;
-    if args.exp.csv.is_some() || args.plot.is_some() || args.exp.mcap.is_some() {
+    if args.exp.mcap.is_some() {
         config
-            .require_five_bar("`nncomp run` with --csv, --plot or --mcap")
+            .require_five_bar("`nncomp run` with --mcap")
             .map_err(|e| e.to_string())?;
     }
     if args.exp.csv.is_some() || args.plot.is_some() {
@@ -310,9 +332,9 @@ fn draw(
     with_nn: &std::path::Path,
     without_nn: Option<&std::path::Path>,
 ) -> Result<(), String> {
-    let a = report::read_csv(with_nn).map_err(|e| e.to_string())?;
+    let a = report::read_records_csv(with_nn).map_err(|e| e.to_string())?;
     let b = match without_nn {
-        Some(p) => report::read_csv(p).map_err(|e| e.to_string())?,
+        Some(p) => report::read_records_csv(p).map_err(|e| e.to_string())?,
         None => Vec::new(),
     };
     for p in report::plot_figures(dir, title, &a, &b).map_err(|e| e.to_string())? {

@@ -1,6 +1,6 @@
 //! `nncomp record`: attaches to a live instance as a separate process and
-//! writes what it sees to CSV (the telemetry, as `sim --csv` writes it)
-//! and/or MCAP (all four streams). It polls every millisecond with buffers
+//! writes what it sees to CSV (the telemetry, as `sim --csv` writes it; a
+//! URDF arm's with its numbered columns) and/or MCAP (all four streams). It polls every millisecond with buffers
 //! of `MONITOR_BUFFER` samples, and it can never slow the loop: the
 //! services overwrite a full buffer's oldest sample (safe overflow), and
 //! the recorder counts what it lost from the sequence numbers.
@@ -13,9 +13,9 @@ use std::time::{Duration, Instant};
 use super::source::Source;
 use super::{ClockMap, Counts, McapRecording};
 use crate::report;
-use crate::sim::Sample;
 use crate::transport::Recorded;
 use crate::wire::Checked;
+use nncomp_controller::tracking::Record;
 
 /// How often the recorder drains its subscribers.
 pub const POLL: Duration = Duration::from_millis(1);
@@ -75,9 +75,9 @@ pub fn record(
     let mut csv = match &what.csv {
         Some(path) => {
             let file = std::fs::File::create(path).map_err(io(path))?;
-            let mut w = std::io::BufWriter::new(file);
-            writeln!(w, "{}", report::CSV_HEADER).map_err(io(path))?;
-            Some((w, path))
+            // The header follows the first telemetry sample's shape (the
+            // five-bar's, or a URDF arm's numbered columns).
+            Some((std::io::BufWriter::new(file), path, false))
         }
         None => None,
     };
@@ -117,8 +117,15 @@ pub fn record(
                 }
                 _ => fresh += 1,
             }
-            if let (Recorded::Telemetry(t), Some((w, path))) = (&sample, csv.as_mut()) {
-                if let Err(e) = report::write_csv_row(w, &Sample::from_telemetry(t)) {
+            if let (Recorded::Telemetry(t), Some((w, path, headed))) = (&sample, csv.as_mut()) {
+                let row = Record::from_telemetry(t);
+                let header = (!*headed)
+                    .then(|| writeln!(w, "{}", report::records_csv_header(row.joints, row.tasks)));
+                *headed = true;
+                if let Err(e) = header
+                    .unwrap_or(Ok(()))
+                    .and_then(|()| report::write_record_row(w, &row))
+                {
                     failure = Some(io(path)(e));
                     return;
                 }
@@ -144,7 +151,10 @@ pub fn record(
         }
         std::thread::sleep(POLL);
     }
-    if let Some((mut w, path)) = csv {
+    if let Some((mut w, path, headed)) = csv {
+        if !headed {
+            writeln!(w, "{}", report::CSV_HEADER).map_err(io(path))?;
+        }
         w.flush().map_err(io(path))?;
     }
     if let Some(mut m) = mcap {

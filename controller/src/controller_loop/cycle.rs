@@ -187,7 +187,11 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         let command = TorqueCommand {
             magic: TorqueCommand::MAGIC,
             layout_version: LAYOUT_VERSION,
-            flags: command_flags_for(out.phase, self.deadline_flag, nn_active),
+            flags: command_flags_for(
+                Phase::from_wire(out.phase).unwrap_or(Phase::Contact),
+                self.deadline_flag,
+                nn_active,
+            ),
             sequence: self.command_sequence,
             state_sequence: state.sequence,
             stamp_ns,
