@@ -6,9 +6,9 @@
 //! the plant's [`ArmSim`] (the URDF's chain, CRBA and RNEA, on the rigid
 //! plane by the five-bar's constrained RK4 with projection, eqs. 1-6, or
 //! on a compliant plane, read by the five-bar's sensor models) and the
-//! controller's [`ArmCycle`] (the law with exact kinematics, `Phi = n . (p
-//! - point)`, and the nominal chain with every link's mass and inertia
-//! scaled by `[controller] nominal_inertia_scale`, 0.7 in the presets: 30%
+//! controller's [`ArmCycle`] (the law with exact kinematics,
+//! `Phi = n . (p - point)`, and the nominal chain with every link's mass
+//! and inertia scaled by `[controller] nominal_inertia_scale`, 0.7 in the presets: 30%
 //! light, the way the paper's Case 1 errs). The plant's reading goes to
 //! the controller as the joint state its runtime would publish, and the
 //! controller's tracker summarises the run, so a lockstep run through the

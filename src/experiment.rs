@@ -110,16 +110,15 @@ impl Config {
     }
 
     /// Refuses a URDF arm (`[robot] model = "urdf"`) where only the
-    /// five-bar runs so far: `for_what` completes "... runs only in
-    /// `nncomp sim` so far, not in ...".
+    /// five-bar runs so far: `for_what` completes "... so far, not ..." (`in a sweep`).
     pub fn require_five_bar(&self, for_what: &str) -> Result<(), ConfigError> {
         check(
             "robot.model",
             "\"urdf\"",
             self.robot.model == RobotModel::FiveBar,
             &format!(
-                "runs only in `nncomp sim` (without --csv, --plot or --mcap) so far, not in \
-                 {for_what} (docs/ROBOTS.md)"
+                "runs in `nncomp sim` (without --csv, --plot or --mcap) and `nncomp run` \
+                 (without --csv or --plot) so far, not {for_what} (docs/ROBOTS.md)"
             ),
         )
     }

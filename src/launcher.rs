@@ -145,7 +145,8 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-/// A recorder process (`nncomp record --mcap FILE --ready`), subscribed
+/// A recorder process (`nncomp record --mcap FILE --ready`, told the run's
+/// preset and configuration for the names of the joints), subscribed
 /// before it is returned.
 struct Recorder {
     child: Child,
@@ -153,11 +154,17 @@ struct Recorder {
 }
 
 impl Recorder {
-    fn start(instance: &str, mcap: &Path) -> Result<Self, String> {
+    fn start(instance: &str, mcap: &Path, req: &RunRequest) -> Result<Self, String> {
         use std::io::BufRead;
         let program = daemon_path("nncomp")?;
-        let mut child = Command::new(&program)
+        let mut command = Command::new(&program);
+        command
             .args(["record", "--instance", instance, "--ready"])
+            .args(["--preset", &req.preset]);
+        if let Some(c) = &req.config {
+            command.arg("--config").arg(c);
+        }
+        let mut child = command
             .arg("--mcap")
             .arg(mcap)
             // Stopped by SIGTERM after the run, never for being idle.
@@ -212,7 +219,7 @@ pub fn run(req: &RunRequest, stop: &std::sync::atomic::AtomicBool) -> Result<Run
     let Some(mcap) = &req.mcap else {
         return run_daemons(req, &instance, stop);
     };
-    let recorder = Recorder::start(&instance, mcap)?;
+    let recorder = Recorder::start(&instance, mcap, req)?;
     let outcome = run_daemons(req, &instance, stop);
     let recording = recorder.stop();
     let mut outcome = outcome?;

@@ -175,7 +175,7 @@ impl Sweep {
                     .require_finite_duration("a sweep point")
                     .map_err(|e| e.to_string())?;
                 config
-                    .require_five_bar("a sweep")
+                    .require_five_bar("in a sweep")
                     .map_err(|e| e.to_string())?;
                 simulate(&config, &preset, self.window_from_s, false)
                     .map(|run| serde_json::to_value(run.summary).expect("a summary serialises"))

@@ -303,7 +303,7 @@ fn a_configuration_reads_its_urdf_from_its_own_directory_and_names_unknown_built
 }
 
 #[test]
-fn nncomp_sim_runs_the_planar3_wall_preset_and_the_two_processes_refuse_it() {
+fn nncomp_sim_runs_the_planar3_wall_preset_and_run_refuses_its_csv() {
     let on = sim_json("planar3-wall", &[]);
     let off = sim_json("planar3-wall", &["--no-nn"]);
     eprintln!("nncomp sim --preset planar3-wall: NN on {on}\nNN off {off}");
@@ -328,15 +328,27 @@ fn nncomp_sim_runs_the_planar3_wall_preset_and_the_two_processes_refuse_it() {
     let run = nncomp::arm_loop::simulate_urdf(&config, "planar3-wall", 6.0).expect("runs");
     assert_eq!(serde_json::to_value(&run).unwrap(), on);
 
-    // The two processes carry two joints: refused before anything starts,
-    // naming the key.
-    let run = nncomp(&["run", "--preset", "planar3-wall", "--duration", "1"]);
+    // The two processes run it (tests/arm_two_process.rs, and recorded,
+    // tests/mcap.rs), but their CSV is the five-bar's only: refused before
+    // anything starts, naming the key. (Until the arm ran through the two
+    // processes, a plain `nncomp run` was refused here.)
+    let csv = std::env::temp_dir().join(format!("nncomp-arm-csv-{}.csv", std::process::id()));
+    let run = nncomp(&[
+        "run",
+        "--preset",
+        "planar3-wall",
+        "--duration",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     assert!(!run.status.success());
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(
-        err.contains("robot.model") && err.contains("nncomp run"),
+        err.contains("robot.model") && err.contains("nncomp run --csv"),
         "{err}"
     );
+    assert!(!csv.exists(), "nothing was written");
 }
 
 #[test]

@@ -74,7 +74,9 @@ pub(crate) struct ExperimentArgs {
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Write the joint states, commands, telemetry and (`run` only) timing
-    /// events to this MCAP file (docs/MONITORING.md).
+    /// events to this MCAP file, the joint states and measured wrenches
+    /// also as `sensor_msgs/JointState` and `geometry_msgs/WrenchStamped`
+    /// (docs/MONITORING.md).
     #[arg(long)]
     mcap: Option<PathBuf>,
 }
@@ -139,7 +141,7 @@ pub(crate) fn run_sim(args: &SimArgs) -> Result<(), String> {
 fn run_sim_urdf(config: &Config, args: &SimArgs) -> Result<(), String> {
     if args.exp.csv.is_some() || args.exp.mcap.is_some() || args.plot.is_some() {
         config
-            .require_five_bar("--csv, --plot or --mcap")
+            .require_five_bar("with `nncomp sim --csv`, `--plot` or `--mcap`")
             .map_err(|e| e.to_string())?;
     }
     let run = nncomp::arm_loop::simulate_urdf(config, &args.exp.preset, args.exp.from)?;
@@ -178,11 +180,16 @@ fn sim_recorded(
     record: bool,
     path: &std::path::Path,
 ) -> Result<SimRun, String> {
-    use nncomp::recording::{self, ClockMap, McapRecording};
+    use nncomp::recording::{self, ClockMap, McapRecording, RobotNames};
     let source = format!("sim:{}", args.exp.preset);
-    let mut mcap =
-        McapRecording::create(path, &source, ClockMap::starting_at(recording::wall_ns()))
-            .map_err(|e| e.to_string())?;
+    let robot = RobotNames::of(config).map_err(|e| e.to_string())?;
+    let mut mcap = McapRecording::create(
+        path,
+        &source,
+        ClockMap::starting_at(recording::wall_ns()),
+        robot,
+    )
+    .map_err(|e| e.to_string())?;
     let mut failure = None;
     let nn = config.controller.nn.enabled;
     let run = sim::simulate_observed(config, &args.exp.preset, args.exp.from, record, |o| {
@@ -233,9 +240,9 @@ fn plot_both(
 pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
     let config = args.exp.config()?;
-    if args.exp.csv.is_some() || args.plot.is_some() || args.exp.mcap.is_some() {
+    if args.exp.csv.is_some() || args.plot.is_some() {
         config
-            .require_five_bar("`nncomp run` with --csv, --plot or --mcap")
+            .require_five_bar("with `nncomp run --csv` or `--plot`")
             .map_err(|e| e.to_string())?;
     }
     if args.exp.csv.is_some() || args.plot.is_some() {

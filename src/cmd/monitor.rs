@@ -26,9 +26,19 @@ pub(crate) struct RecordArgs {
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Write all four streams (joint states, commands, telemetry, timing)
-    /// as MCAP (docs/MONITORING.md).
+    /// as MCAP, with the joint states and wrenches also as standard ROS 2
+    /// messages (docs/MONITORING.md).
     #[arg(long)]
     mcap: Option<PathBuf>,
+    /// The preset the instance runs (see `nncomp presets`), for the MCAP
+    /// file's joint and tool frame names; without it and `--config`, the
+    /// joints are named `joint1` .. from each state's joint count.
+    #[arg(long)]
+    preset: Option<String>,
+    /// TOML file layered over the preset (default tuned-case1), as for
+    /// `nncomp sim`: the instance's configuration.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Print `ready` on standard output once subscribed (for launchers).
     #[arg(long, hide = true)]
     ready: bool,
@@ -94,11 +104,21 @@ pub(crate) fn list(args: &ListArgs) -> Result<(), String> {
 
 pub(crate) fn record(args: &RecordArgs) -> Result<(), String> {
     use nncomp::recording::live::{self, LiveRecording};
+    use nncomp::recording::RobotNames;
+    let robot = if args.preset.is_some() || args.config.is_some() {
+        let preset = args.preset.as_deref().unwrap_or("tuned-case1");
+        let config = nncomp::experiment::Config::layered(preset, args.config.as_deref())
+            .map_err(|e| e.to_string())?;
+        RobotNames::of(&config).map_err(|e| e.to_string())?
+    } else {
+        RobotNames::unknown()
+    };
     let stop = signals::install()?;
     let what = LiveRecording {
         instance: args.instance.clone(),
         csv: args.csv.clone(),
         mcap: args.mcap.clone(),
+        robot,
         idle_timeout: std::time::Duration::from_secs_f64(args.idle_timeout.max(0.0)),
         transport: if args.remote.zenoh {
             "zenoh"
@@ -147,6 +167,12 @@ pub(crate) fn record(args: &RecordArgs) -> Result<(), String> {
             c.torque_command.missed,
             c.telemetry.missed
         );
+        if c.joint_names_mismatched > 0 {
+            eprintln!(
+                "warning: {} joint states did not have the configured robot's joint count; their joints are named joint1 ...",
+                c.joint_names_mismatched
+            );
+        }
     }
     Ok(())
 }

@@ -1,11 +1,19 @@
-//! The four streams as ROS 2 messages: their `.msg` definitions (MCAP
-//! schema encoding `ros2msg`) and their CDR encoding (message encoding
-//! `cdr`, little-endian, XCDR1 plain: each primitive aligned to its own
-//! size, counted from after the 4-byte encapsulation header; fixed arrays
-//! without a length). docs/MONITORING.md explains why this encoding.
+//! The four streams as ROS 2 messages of nncomp's own, and the joint
+//! state and the wrench once more in the standard ROS 2 types
+//! (`sensor_msgs/msg/JointState`, `geometry_msgs/msg/WrenchStamped`): their
+//! `.msg` definitions (MCAP schema encoding `ros2msg`) and their CDR
+//! encoding (message encoding `cdr`, little-endian, XCDR1 plain: each
+//! primitive aligned to its own size, counted from after the 4-byte
+//! encapsulation header; fixed arrays without a length; a string is its
+//! length as `uint32` counting the terminating NUL, its bytes and the NUL;
+//! a sequence `T[]` is its element count as `uint32`, then the elements).
+//! docs/MONITORING.md explains why this encoding.
 //!
 //! Each definition and its encoder sit side by side and list the fields in
 //! the same order; the tests decode every message back by its definition.
+//! A standard type's definition is the text a ROS 2 MCAP file carries: the
+//! message's own fields, then each type it uses, after a line of 80 `=`
+//! and `MSG: package/Type`.
 
 use crate::wire::{JointState, Telemetry, TimingPercentiles, TimingWindow, TorqueCommand};
 
@@ -57,11 +65,46 @@ impl Cdr {
         self
     }
 
+    fn i32(&mut self, v: i32) -> &mut Self {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+
     fn f64s(&mut self, v: &[f64]) -> &mut Self {
         for x in v {
             self.f64(*x);
         }
         self
+    }
+
+    /// A `string`: its length with the NUL, its bytes, the NUL.
+    fn string(&mut self, v: &str) -> &mut Self {
+        self.u32(v.len() as u32 + 1);
+        self.buf.extend_from_slice(v.as_bytes());
+        self.buf.push(0);
+        self
+    }
+
+    /// A `string[]`.
+    fn strings<S: AsRef<str>>(&mut self, v: &[S]) -> &mut Self {
+        self.u32(v.len() as u32);
+        for s in v {
+            self.string(s.as_ref());
+        }
+        self
+    }
+
+    /// A `float64[]`.
+    fn f64_sequence(&mut self, v: &[f64]) -> &mut Self {
+        self.u32(v.len() as u32).f64s(v)
+    }
+
+    /// A `std_msgs/Header`: `stamp` (a `builtin_interfaces/Time` of
+    /// `wall_ns`, ns since the Unix epoch) and `frame_id`.
+    fn header(&mut self, wall_ns: u64, frame_id: &str) -> &mut Self {
+        let (sec, nanosec) = ros_time(wall_ns);
+        self.i32(sec).u32(nanosec).string(frame_id)
     }
 
     fn percentiles(&mut self, p: &TimingPercentiles) -> &mut Self {
@@ -86,6 +129,33 @@ impl Cdr {
             .f64s(&s.dq_rad_s)
             .f64(s.contact_force_n)
             .f64s(&s.wrench);
+        self.bytes()
+    }
+
+    /// Encodes a joint state as [`JOINT_STATES`]: stamped `wall_ns`, the
+    /// joints `names` (as many as the state's `joint_count`), their
+    /// positions and velocities, and `effort` (empty, or one per joint).
+    pub fn joint_states<S: AsRef<str>>(
+        &mut self,
+        s: &JointState,
+        wall_ns: u64,
+        names: &[S],
+        effort: &[f64],
+    ) -> &[u8] {
+        let n = names.len();
+        self.begin()
+            .header(wall_ns, "")
+            .strings(names)
+            .f64_sequence(&s.q_rad[..n])
+            .f64_sequence(&s.dq_rad_s[..n])
+            .f64_sequence(effort);
+        self.bytes()
+    }
+
+    /// Encodes a joint state's wrench as [`WRENCH_STAMPED`]: stamped
+    /// `wall_ns`, in the tool frame `frame_id`.
+    pub fn wrench_stamped(&mut self, s: &JointState, wall_ns: u64, frame_id: &str) -> &[u8] {
+        self.begin().header(wall_ns, frame_id).f64s(&s.wrench);
         self.bytes()
     }
 
@@ -145,6 +215,14 @@ impl Cdr {
             .u64(w.states_stale);
         self.bytes()
     }
+}
+
+/// `builtin_interfaces/Time` of `wall_ns` (ns since the Unix epoch):
+/// whole seconds and the nanoseconds past them. The seconds are an `int32`,
+/// as in ROS 2: they saturate in January 2038.
+pub fn ros_time(wall_ns: u64) -> (i32, u32) {
+    let sec = i32::try_from(wall_ns / 1_000_000_000).unwrap_or(i32::MAX);
+    (sec, (wall_ns % 1_000_000_000) as u32)
 }
 
 /// One stream of a recording: its MCAP topic and its ROS 2 message type.
@@ -261,6 +339,78 @@ uint64 states_stale
 
 /// The four streams in channel order.
 pub const STREAMS: [MessageType; 4] = [JOINT_STATE, TORQUE_COMMAND, TELEMETRY, TIMING];
+
+/// The line between a definition and the next type it uses.
+macro_rules! next_type {
+    () => {
+        "\n================================================================================\n"
+    };
+}
+
+/// `std_msgs/Header` and the `builtin_interfaces/Time` inside it, as they
+/// follow a definition that uses a header.
+macro_rules! header_definitions {
+    () => {
+        concat!(
+            next_type!(),
+            "MSG: std_msgs/Header\n",
+            "# Standard metadata: when the data was taken, and in which frame.\n",
+            "builtin_interfaces/Time stamp\n",
+            "string frame_id\n",
+            next_type!(),
+            "MSG: builtin_interfaces/Time\n",
+            "# Seconds and nanoseconds since the Unix epoch.\n",
+            "int32 sec\n",
+            "uint32 nanosec\n",
+        )
+    };
+}
+
+/// `sensor_msgs/msg/JointState`: the joint state again, with the robot's
+/// joint names, for tools that know the standard type (a URDF's joints
+/// are matched by name).
+pub const JOINT_STATES: MessageType = MessageType {
+    topic: "/joint_states",
+    name: "sensor_msgs/msg/JointState",
+    definition: concat!(
+        "# The state of a set of joints: name[i] has position[i], velocity[i]\n",
+        "# and effort[i]; an empty array means not given.\n",
+        "std_msgs/Header header\n",
+        "\n",
+        "string[] name\n",
+        "float64[] position\n",
+        "float64[] velocity\n",
+        "float64[] effort\n",
+        header_definitions!(),
+    ),
+};
+
+/// `geometry_msgs/msg/WrenchStamped`: the joint state's wrench (only with
+/// `WRENCH_VALID`), in the tool frame.
+pub const WRENCH_STAMPED: MessageType = MessageType {
+    topic: "/wrench",
+    name: "geometry_msgs/msg/WrenchStamped",
+    definition: concat!(
+        "# A wrench with its frame and time.\n",
+        "std_msgs/Header header\n",
+        "Wrench wrench\n",
+        next_type!(),
+        "MSG: geometry_msgs/Wrench\n",
+        "# Force and torque in free space.\n",
+        "Vector3  force\n",
+        "Vector3  torque\n",
+        next_type!(),
+        "MSG: geometry_msgs/Vector3\n",
+        "# A vector in free space.\n",
+        "float64 x\n",
+        "float64 y\n",
+        "float64 z\n",
+        header_definitions!(),
+    ),
+};
+
+/// The standard types, in channel order after [`STREAMS`].
+pub const STANDARD: [MessageType; 2] = [JOINT_STATES, WRENCH_STAMPED];
 
 #[cfg(test)]
 mod tests {
@@ -423,5 +573,218 @@ mod tests {
         assert_eq!(got[8], 2.0);
         assert!((got[9] - 2.1).abs() < 1e-15);
         assert_eq!(&got[24..], &[6.0, 7.0, 8.0]);
+    }
+
+    /// A value of a standard message, in field order: a number, a string,
+    /// or the length of the sequence whose elements follow.
+    #[derive(Debug, Clone, PartialEq)]
+    enum Value {
+        Number(f64),
+        Text(String),
+        Length(usize),
+    }
+
+    /// The types of a ROS 2 MCAP definition text: the message's own
+    /// (`package/Type`, named from the schema name `package/msg/Type`)
+    /// and each `MSG:` section, as lists of `(type, name)`.
+    fn types(name: &str, definition: &str) -> Vec<(String, Vec<(String, String)>)> {
+        let separator = format!("\n{}\n", "=".repeat(80));
+        let mut out = Vec::new();
+        for (k, block) in definition.split(separator.as_str()).enumerate() {
+            let mut lines = block.lines();
+            let type_name = if k == 0 {
+                name.replace("/msg/", "/")
+            } else {
+                let first = lines.next().unwrap();
+                first
+                    .strip_prefix("MSG: ")
+                    .expect("a section names its type")
+                    .to_owned()
+            };
+            let fields = lines
+                .filter_map(|l| {
+                    let mut w = l.split('#').next().unwrap().split_whitespace();
+                    Some((w.next()?.to_owned(), w.next()?.to_owned()))
+                })
+                .collect();
+            out.push((type_name, fields));
+        }
+        out
+    }
+
+    /// A CDR reader of the standard messages, from their definition text.
+    struct Reader<'a> {
+        body: &'a [u8],
+        at: usize,
+        types: Vec<(String, Vec<(String, String)>)>,
+        out: Vec<Value>,
+    }
+
+    impl Reader<'_> {
+        fn take(&mut self, size: usize) -> &[u8] {
+            self.at = self.at.next_multiple_of(size);
+            self.at += size;
+            &self.body[self.at - size..self.at]
+        }
+
+        fn u32(&mut self) -> u32 {
+            u32::from_le_bytes(self.take(4).try_into().unwrap())
+        }
+
+        fn one(&mut self, ty: &str, package: &str) {
+            let v = match ty {
+                "float64" => Value::Number(f64::from_le_bytes(self.take(8).try_into().unwrap())),
+                "int32" => Value::Number(f64::from(i32::from_le_bytes(
+                    self.take(4).try_into().unwrap(),
+                ))),
+                "uint32" => Value::Number(f64::from(self.u32())),
+                "string" => {
+                    let n = self.u32() as usize;
+                    let bytes = &self.body[self.at..self.at + n];
+                    self.at += n;
+                    assert_eq!(bytes.last(), Some(&0), "a string ends in NUL");
+                    Value::Text(std::str::from_utf8(&bytes[..n - 1]).unwrap().to_owned())
+                }
+                nested => {
+                    let full = if nested.contains('/') {
+                        nested.to_owned()
+                    } else {
+                        format!("{package}/{nested}")
+                    };
+                    return self.message(&full);
+                }
+            };
+            self.out.push(v);
+        }
+
+        fn message(&mut self, type_name: &str) {
+            let (_, fields) = self
+                .types
+                .iter()
+                .find(|(n, _)| n == type_name)
+                .unwrap_or_else(|| panic!("{type_name} is defined in the text"))
+                .clone();
+            let package = type_name.split('/').next().unwrap().to_owned();
+            for (ty, _) in fields {
+                match ty.strip_suffix("[]") {
+                    Some(element) => {
+                        let n = self.u32() as usize;
+                        self.out.push(Value::Length(n));
+                        for _ in 0..n {
+                            self.one(element, &package);
+                        }
+                    }
+                    None => self.one(&ty, &package),
+                }
+            }
+        }
+    }
+
+    fn decode_standard(t: &MessageType, bytes: &[u8]) -> Vec<Value> {
+        assert_eq!(&bytes[..4], &CDR_LE);
+        let mut r = Reader {
+            body: &bytes[4..],
+            at: 0,
+            types: types(t.name, t.definition),
+            out: Vec::new(),
+        };
+        r.message(&t.name.replace("/msg/", "/"));
+        assert_eq!(r.at, r.body.len(), "every byte is a field");
+        r.out
+    }
+
+    #[test]
+    fn the_standard_messages_decode_by_their_definitions() {
+        use Value::{Length, Number, Text};
+        let s = JointState {
+            magic: JointState::MAGIC,
+            layout_version: 3,
+            flags: 128,
+            sequence: 7,
+            last_command_sequence: 6,
+            stamp_ns: 123,
+            time_s: 0.25,
+            joint_count: 3,
+            reserved: 0,
+            q_rad: crate::wire::padded([1.5, -0.5, 0.25]),
+            dq_rad_s: crate::wire::padded([0.125, 2.0, -4.0]),
+            contact_force_n: 10.5,
+            wrench: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        };
+        let wall_ns = 1_700_000_000_123_456_789;
+        let mut cdr = Cdr::default();
+        let header = |frame: &str| {
+            vec![
+                Number(1_700_000_000.0),
+                Number(123_456_789.0),
+                Text(frame.to_owned()),
+            ]
+        };
+        let names = ["a", "bc", "def"];
+        let got = decode_standard(
+            &JOINT_STATES,
+            cdr.joint_states(&s, wall_ns, &names, &[0.5, 0.75, -1.0]),
+        );
+        let mut expected = header("");
+        expected.extend([
+            Length(3),
+            Text("a".into()),
+            Text("bc".into()),
+            Text("def".into()),
+        ]);
+        expected.extend([Length(3), Number(1.5), Number(-0.5), Number(0.25)]);
+        expected.extend([Length(3), Number(0.125), Number(2.0), Number(-4.0)]);
+        expected.extend([Length(3), Number(0.5), Number(0.75), Number(-1.0)]);
+        assert_eq!(got, expected);
+        // Without an effort, and a frame name whose length makes the
+        // doubles after it need padding.
+        let got = decode_standard(
+            &JOINT_STATES,
+            cdr.joint_states(&s, wall_ns, &names[..1], &[]),
+        );
+        assert_eq!(
+            got[3..],
+            [
+                Length(1),
+                Text("a".into()),
+                Length(1),
+                Number(1.5),
+                Length(1),
+                Number(0.125),
+                Length(0)
+            ]
+        );
+        let got = decode_standard(&WRENCH_STAMPED, cdr.wrench_stamped(&s, wall_ns, "tool0"));
+        let mut expected = header("tool0");
+        expected.extend((1..=6).map(|k| Number(f64::from(k))));
+        assert_eq!(got, expected);
+        // The bytes a ROS 2 reader expects: the header's stamp and frame,
+        // then the force padded to 8 bytes (12 + 6 = 18, up to 24).
+        let bytes = cdr.wrench_stamped(&s, wall_ns, "tool0").to_vec();
+        assert_eq!(&bytes[4 + 12..4 + 18], b"tool0\0");
+        assert_eq!(&bytes[4 + 24..4 + 32], &1.0f64.to_le_bytes());
+        assert_eq!(bytes.len(), 4 + 24 + 48);
+    }
+
+    #[test]
+    fn the_standard_definitions_name_every_type_they_use() {
+        for t in STANDARD {
+            let defined: Vec<String> = types(t.name, t.definition)
+                .into_iter()
+                .map(|(n, _)| n)
+                .collect();
+            assert!(
+                defined.contains(&"std_msgs/Header".to_owned()),
+                "{}",
+                t.name
+            );
+            assert!(
+                defined.contains(&"builtin_interfaces/Time".to_owned()),
+                "{}",
+                t.name
+            );
+        }
+        assert_eq!(ros_time(1_999_999_999), (1, 999_999_999));
+        assert_eq!(ros_time(u64::MAX).0, i32::MAX);
     }
 }

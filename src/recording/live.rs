@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::source::Source;
-use super::{ClockMap, Counts, McapRecording};
+use super::{ClockMap, Counts, McapRecording, RobotNames};
 use crate::report;
 use crate::sim::Sample;
 use crate::transport::Recorded;
@@ -29,6 +29,9 @@ pub struct LiveRecording {
     pub csv: Option<PathBuf>,
     /// All four streams as MCAP.
     pub mcap: Option<PathBuf>,
+    /// The robot's joint and tool frame names, for the MCAP file's
+    /// standard messages.
+    pub robot: RobotNames,
     /// Stop after this long without any sample, once some arrived.
     pub idle_timeout: Duration,
     /// Where the samples come from (`iceoryx2`, `zenoh`), for the metadata.
@@ -83,8 +86,9 @@ pub fn record(
     };
     let mut mcap = match &what.mcap {
         Some(path) => {
-            let mut m = McapRecording::create(path, &what.instance, ClockMap::now())
-                .map_err(|e| e.to_string())?;
+            let mut m =
+                McapRecording::create(path, &what.instance, ClockMap::now(), what.robot.clone())
+                    .map_err(|e| e.to_string())?;
             m.note("instance", &what.instance);
             m.note("transport", what.transport);
             Some(m)
@@ -132,6 +136,11 @@ pub fn record(
         })?;
         if let Some(e) = failure {
             return Err(e);
+        }
+        if let Some(m) = mcap.as_mut() {
+            // Every command published before the states of this drain has
+            // been drained too.
+            m.flush_joint_states().map_err(|e| e.to_string())?;
         }
         if fresh > 0 {
             last_seen = Some(Instant::now());

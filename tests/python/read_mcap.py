@@ -1,7 +1,9 @@
 """Reads an nncomp MCAP recording with the `mcap` and `mcap-ros2-support`
 packages from PyPI (a reader that shares no code with nncomp) and prints
 one JSON object: per topic the message count, whether the log times
-increase, and a few decoded fields; plus the recording's metadata.
+increase, and a few decoded fields (of the standard `/joint_states` and
+`/wrench` too, which the ROS 2 decoder reads through their nested
+`std_msgs/Header`); plus the recording's metadata.
 
     python3 tests/python/read_mcap.py FILE
 """
@@ -11,6 +13,11 @@ import sys
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+
+
+def stamp_ns(header):
+    """A std_msgs/Header's stamp in ns since the epoch."""
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def main(path):
@@ -37,6 +44,19 @@ def main(path):
                 t["fields"].setdefault("torque_nm", []).append(list(decoded.torque_nm))
             elif channel.topic == "/timing":
                 t["fields"].setdefault("cycles", []).append(decoded.cycles)
+            elif channel.topic == "/joint_states":
+                f = t["fields"]
+                f.setdefault("name", []).append(list(decoded.name))
+                f.setdefault("position", []).append(list(decoded.position))
+                f.setdefault("effort", []).append(list(decoded.effort))
+                f.setdefault("stamp_ns", []).append(stamp_ns(decoded.header))
+            elif channel.topic == "/wrench":
+                f = t["fields"]
+                w = decoded.wrench
+                f.setdefault("frame_id", []).append(decoded.header.frame_id)
+                f.setdefault("force", []).append([w.force.x, w.force.y, w.force.z])
+                f.setdefault("torque", []).append([w.torque.x, w.torque.y, w.torque.z])
+                f.setdefault("stamp_ns", []).append(stamp_ns(decoded.header))
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     for t in topics.values():
         del t["last"]
