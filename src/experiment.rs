@@ -110,15 +110,16 @@ impl Config {
     }
 
     /// Refuses a URDF arm (`[robot] model = "urdf"`) where only the
-    /// five-bar runs so far: `for_what` completes "... not in ...".
+    /// five-bar runs so far: `for_what` completes "... so far, not ..." (`in a sweep`).
     pub fn require_five_bar(&self, for_what: &str) -> Result<(), ConfigError> {
         check(
             "robot.model",
             "\"urdf\"",
             self.robot.model == RobotModel::FiveBar,
             &format!(
-                "runs in `nncomp sim` and `nncomp run` (and the two daemons), without \
-                 --csv, --plot or --mcap so far, not in {for_what} (docs/ROBOTS.md)"
+                "runs in `nncomp sim` (without --mcap) and through the two processes \
+                 (`nncomp run`, with --csv, --plot and --mcap) so far, not {for_what} \
+                 (docs/ROBOTS.md)"
             ),
         )
     }

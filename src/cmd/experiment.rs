@@ -74,7 +74,9 @@ pub(crate) struct ExperimentArgs {
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Write the joint states, commands, telemetry and (`run` only) timing
-    /// events to this MCAP file (docs/MONITORING.md).
+    /// events to this MCAP file, the joint states and measured wrenches
+    /// also as `sensor_msgs/JointState` and `geometry_msgs/WrenchStamped`
+    /// (docs/MONITORING.md).
     #[arg(long)]
     mcap: Option<PathBuf>,
 }
@@ -140,7 +142,7 @@ fn run_sim_urdf(config: &Config, args: &SimArgs) -> Result<(), String> {
     use nncomp::arm_loop::simulate_urdf_recorded;
     if args.exp.mcap.is_some() {
         config
-            .require_five_bar("--mcap")
+            .require_five_bar("with `nncomp sim --mcap`")
             .map_err(|e| e.to_string())?;
     }
     let (preset, from) = (&args.exp.preset, args.exp.from);
@@ -200,11 +202,16 @@ fn sim_recorded(
     record: bool,
     path: &std::path::Path,
 ) -> Result<SimRun, String> {
-    use nncomp::recording::{self, ClockMap, McapRecording};
+    use nncomp::recording::{self, ClockMap, McapRecording, RobotNames};
     let source = format!("sim:{}", args.exp.preset);
-    let mut mcap =
-        McapRecording::create(path, &source, ClockMap::starting_at(recording::wall_ns()))
-            .map_err(|e| e.to_string())?;
+    let robot = RobotNames::of(config).map_err(|e| e.to_string())?;
+    let mut mcap = McapRecording::create(
+        path,
+        &source,
+        ClockMap::starting_at(recording::wall_ns()),
+        robot,
+    )
+    .map_err(|e| e.to_string())?;
     let mut failure = None;
     let nn = config.controller.nn.enabled;
     let run = sim::simulate_observed(config, &args.exp.preset, args.exp.from, record, |o| {
@@ -255,11 +262,6 @@ fn plot_both(
 pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
     // Fail on a bad config here, before any process starts.
     let config = args.exp.config()?;
-    if args.exp.mcap.is_some() {
-        config
-            .require_five_bar("`nncomp run` with --mcap")
-            .map_err(|e| e.to_string())?;
-    }
     if args.exp.csv.is_some() || args.plot.is_some() {
         config
             .run
