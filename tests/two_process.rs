@@ -88,10 +88,15 @@ fn check_lockstep_run_summary(run: &Value) {
 fn lockstep_run_equals_sim_to_the_last_bit() {
     let _ipc = shared();
     let scratch = Scratch::new(&instance("equal"));
+    // Every five-bar preset (the URDF ones: tests/arm_two_process.rs).
     for (preset, no_nn) in [
         ("tuned-case1", false),
+        ("tuned-case2", false),
+        ("paper-case1", false),
         ("paper-case2", false),
         ("paper-case2", true),
+        ("robust-case1", false),
+        ("robust-case2", false),
     ] {
         let mut args = vec!["--preset", preset, "--duration", "2", "--from", "1"];
         if no_nn {
