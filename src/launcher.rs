@@ -32,6 +32,24 @@ pub struct RunRequest {
     /// MCAP file written by a recorder process (`nncomp record --mcap`)
     /// started before the daemons and stopped after them.
     pub mcap: Option<PathBuf>,
+    /// A bridge command run in place of `nncomp-plant` ([`BridgeCommand`]).
+    pub bridge: Option<BridgeCommand>,
+}
+
+/// A plant-side bridge of the user's, run by `nncomp run --bridge CMD` in
+/// place of `nncomp-plant`: `sh -c 'exec CMD "$@"'` with the arguments
+/// `--instance NAME --preset NAME [--config FILE]` appended, so that the
+/// command may be a program with arguments of its own
+/// (`python3 examples/mujoco_bridge.py --contact stiff`). It must publish
+/// a joint state within `timeout`; at the end it gets SIGTERM and 5 s to
+/// exit (then SIGKILL). Its last line of JSON on stdout, if any, is the
+/// plant's summary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BridgeCommand {
+    /// The command line, as the shell reads it.
+    pub command: String,
+    /// How long it may take to publish its first joint state.
+    pub timeout: Duration,
 }
 
 /// The directory holding the daemons: the one of the running executable.
@@ -72,13 +90,32 @@ struct Daemon {
 
 impl Daemon {
     fn spawn(program: &Path, args: &[String]) -> Result<Self, String> {
-        let mut child = Command::new(program)
-            .args(args)
+        Self::start(
+            Command::new(program).args(args),
+            &program.display().to_string(),
+        )
+    }
+
+    /// `bridge` with `args` appended, through the shell (see
+    /// [`BridgeCommand`]); `exec` makes the bridge itself the child, so
+    /// that signals reach it.
+    fn spawn_bridge(bridge: &BridgeCommand, args: &[String]) -> Result<Self, String> {
+        let mut command = Command::new("sh");
+        command
+            .arg("-c")
+            .arg(format!("exec {} \"$@\"", bridge.command))
+            .arg("nncomp-bridge")
+            .args(args);
+        Self::start(&mut command, &format!("the bridge `{}`", bridge.command))
+    }
+
+    fn start(command: &mut Command, what: &str) -> Result<Self, String> {
+        let mut child = command
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", program.display()))?;
+            .map_err(|e| format!("cannot start {what}: {e}"))?;
         let mut out = child.stdout.take().expect("stdout is piped");
         let stdout = std::thread::spawn(move || {
             let mut text = String::new();
@@ -283,7 +320,18 @@ fn run_daemons(
     }
 
     let started = Instant::now();
-    let mut plant = Daemon::spawn(&plant_bin, &plant_args)?;
+    let (mut plant, plant_name) = match &req.bridge {
+        None => (Daemon::spawn(&plant_bin, &plant_args)?, "plant".to_owned()),
+        Some(bridge) => {
+            let mut args = plant_args;
+            // The bridge takes the identification only: its options are
+            // its own (nncomp-plant's --json and --no-watchdog are not).
+            args.retain(|a| a != "--json" && a != "--no-watchdog");
+            let mut daemon = Daemon::spawn_bridge(bridge, &args)?;
+            wait_for_first_state(&mut daemon, bridge, &instance)?;
+            (daemon, format!("bridge `{}`", bridge.command))
+        }
+    };
     let mut controller = match Daemon::spawn(&controller_bin, &controller_args) {
         Ok(c) => c,
         Err(e) => {
@@ -306,7 +354,7 @@ fn run_daemons(
         }
         if let Ok(Some(status)) = plant.child.try_wait() {
             failures.push(format!(
-                "plant (pid {plant_pid}) {} before the controller finished",
+                "{plant_name} (pid {plant_pid}) {} before the controller finished",
                 describe(status)
             ));
             controller.signal(libc::SIGTERM);
@@ -339,7 +387,7 @@ fn run_daemons(
     let plant_status = plant.finish(Duration::from_secs(5));
     if !plant_status.success() {
         failures.push(format!(
-            "plant (pid {plant_pid}) {}",
+            "{plant_name} (pid {plant_pid}) {}",
             describe(plant_status)
         ));
     }
@@ -357,6 +405,42 @@ fn run_daemons(
         failures.push(format!("controller: {e}"));
     }
     Ok(RunOutcome { summary, failures })
+}
+
+/// Waits until `bridge` (running as `daemon`) publishes a joint state on
+/// `instance`, at most its timeout; a bridge that exits first, or stays
+/// silent, is an error naming the command (the silent one is stopped).
+fn wait_for_first_state(
+    daemon: &mut Daemon,
+    bridge: &BridgeCommand,
+    instance: &str,
+) -> Result<(), String> {
+    let ports = crate::transport::StateMonitorPorts::open(instance).map_err(|e| e.to_string())?;
+    let until = Instant::now() + bridge.timeout;
+    loop {
+        if let Ok(Some(status)) = daemon.child.try_wait() {
+            return Err(format!(
+                "the bridge `{}` {} before it published a joint state on instance {instance}",
+                bridge.command,
+                describe(status)
+            ));
+        }
+        if ports.receive().map_err(|e| e.to_string())?.is_some() {
+            return Ok(());
+        }
+        if Instant::now() >= until {
+            daemon.signal(libc::SIGTERM);
+            let status = daemon.finish(Duration::from_secs(2));
+            return Err(format!(
+                "the bridge `{}` published no joint state on instance {instance} within {} s \
+                 (stopped: it {})",
+                bridge.command,
+                bridge.timeout.as_secs_f64(),
+                describe(status)
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 fn merge(

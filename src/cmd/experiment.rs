@@ -30,6 +30,14 @@ pub(crate) struct RunArgs {
     /// can find the run; default a fresh `run-<pid>-<ns>`.
     #[arg(long)]
     instance: Option<String>,
+    /// Run this bridge command in place of nncomp-plant (through `sh -c`;
+    /// `--instance`, `--preset` and `--config` are appended), e.g.
+    /// "python3 examples/python_bridge.py". docs/BRIDGE.md.
+    #[arg(long, value_name = "COMMAND")]
+    bridge: Option<String>,
+    /// Seconds the bridge may take to publish its first joint state.
+    #[arg(long, default_value_t = 10.0, requires = "bridge")]
+    bridge_timeout: f64,
 }
 
 #[derive(Args)]
@@ -289,7 +297,17 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
             .or_else(|| scratch.as_ref().map(|s| s.0.clone())),
         instance: args.instance.clone(),
         mcap: args.exp.mcap.clone(),
+        bridge: args.bridge.clone().map(|command| launcher::BridgeCommand {
+            command,
+            timeout: std::time::Duration::from_secs_f64(args.bridge_timeout),
+        }),
     };
+    if !(args.bridge_timeout.is_finite() && args.bridge_timeout > 0.0) {
+        return Err(format!(
+            "--bridge-timeout {}: must be a positive number of seconds",
+            args.bridge_timeout
+        ));
+    }
     if let Some(name) = &request.instance {
         nncomp::wire::service_names(name)?;
     }
