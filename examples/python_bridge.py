@@ -21,8 +21,16 @@ expired, the bridge's own clock gives one per period, below): a new state,
 limit, which sets COMMAND_REJECTED), so that every such command is answered;
 stale, too-far-ahead and wrong-layout commands leave it unchanged. While no
 command arrives, the last state is republished every 10 ms. The torque
-itself is not applied anywhere: a real bridge writes it to its drives where
-`Bridge.handle` and `Bridge.silence_sample` say so.
+itself is not applied anywhere: a real bridge writes it to its drives in
+`Bridge.advance`, which every sample calls.
+
+It is also the project's Python wire module: another bridge imports it and
+subclasses `Bridge`, giving it a robot through two hooks, `advance` (one
+sample under a torque) and `reading` (the sensors), and keeps everything
+else: the layouts, the ports, pairing, validation, the watchdog and its hold
+stage, follow clocking (`Bridge.run`) and free-run clocking
+(`Bridge.run_free_run`, which this stand-in's command line does not offer).
+examples/mujoco_bridge.py, the five-bar in MuJoCo, is one.
 
 Validation. Each command goes through the contract's checks in the
 contract's order; the first that fails decides. A refused command's sample
@@ -234,7 +242,7 @@ MAX_SEQUENCE_STEP = 1 << 20
 
 # Follow clocking: republish the last state this often while idle.
 REPUBLISH_INTERVAL_NS = 10_000_000
-SAMPLE_PERIOD_S = 0.001
+# The sample period T of this stand-in (a Bridge takes its own: period_ns).
 SAMPLE_PERIOD_NS = 1_000_000
 # While the watchdog is armed, look for commands this often (ns).
 POLL_INTERVAL_NS = 100_000
@@ -470,14 +478,40 @@ def close_ports(ports):
 # ---------------------------------------------------------------------------
 
 
-def log(message):
-    print(f"python_bridge: {message}", file=sys.stderr, flush=True)
+def log(message, name="python_bridge"):
+    print(f"{name}: {message}", file=sys.stderr, flush=True)
 
 
 class Bridge:
+    """The plant side of the contract: pairing, validation, the watchdog
+    and its hold stage, follow clocking (`run`) and free-run clocking
+    (`run_free_run`). What a sample does to a robot is left to two hooks,
+    so that another bridge can import this module and reuse all of it
+    (examples/mujoco_bridge.py does):
+
+    - `advance(torque)`: run one sample period with `torque` (a tuple of
+      joint_count floats), or with the bridge's safe torque when `torque`
+      is None. Here: nothing moves.
+    - `reading()`: what the sensors read at the current sample instant, as
+      (q, dq, contact_force_n, wrench or None, in_contact). It is called
+      for every publication, republications included, so a bridge whose
+      sensors have memory (noise, differenced velocity) reads them in
+      `advance` and returns that reading here.
+
+    `name` prefixes every log line."""
+
+    name = "python_bridge"
+
     def __init__(self, ports, torque_limit_nm, watchdog_periods=3, hold_periods=20,
-                 breakage=None):
+                 breakage=None, period_ns=SAMPLE_PERIOD_NS, clock="follow"):
+        if clock not in ("follow", "free-run"):
+            raise ValueError(f"clock must be follow or free-run, not {clock!r}")
         self.ports = ports
+        # The sample period T, ns, and the clocking (which decides whether
+        # NO_DEADLINE disarms the watchdog).
+        self.period_ns = period_ns
+        self.period_s = period_ns / 1e9
+        self.free_run = clock == "free-run"
         self.torque_limit_nm = torque_limit_nm
         self.breakage = breakage
         if breakage == "no-watchdog":
@@ -490,10 +524,11 @@ class Bridge:
         self.joint_count = 3 if breakage == "three-joints" else JOINT_COUNT
         # Wall time after the last applied command at which the watchdog
         # expires, and at which the hold stage ends, ns.
-        self.watchdog_ns = watchdog_periods * SAMPLE_PERIOD_NS
-        self.hold_end_ns = (watchdog_periods + hold_periods) * SAMPLE_PERIOD_NS
+        self.watchdog_ns = watchdog_periods * period_ns
+        self.hold_end_ns = (watchdog_periods + hold_periods) * period_ns
         # What arms the watchdog: a command applied, no disabled command
-        # since, and the last applied one without NO_DEADLINE.
+        # since, and (follow clocking) the last applied one without
+        # NO_DEADLINE.
         self.applied_once = False
         self.disarmed = False
         self.no_deadline = False
@@ -515,7 +550,9 @@ class Bridge:
         # last_command_sequence, so that a refused command is answered too.
         # It never decreases.
         self.last_processed = 0
-        self.flags = STATE_IN_CONTACT
+        # The flags of the next state; IN_CONTACT and WRENCH_VALID come from
+        # reading() at each publication.
+        self.flags = 0
         # Pairing (CONTRACT.md "Pairing"): (publisher id, node id) of the
         # paired controller, or None; when it last sent a command of any
         # verdict; the earliest time of the next look at the node list.
@@ -556,26 +593,49 @@ class Bridge:
             "wait_errors": 0,
         }
 
+    def log(self, message):
+        log(message, self.name)
+
+    def reading(self):
+        """The sensors now: (q, dq, contact_force_n, wrench or None,
+        in_contact). No physics here: the joints are at rest at Q_RAD, in
+        contact, 0 N along the normal only (no wrench), unless a NaN torque
+        was "applied" (--break apply-nan), which the state shows as
+        dq = NaN."""
+        nan = self.torque is not None and any(math.isnan(t) for t in self.torque)
+        dq = math.nan if nan else 0.0
+        return Q_RAD, (dq, dq), 0.0, None, True
+
+    def advance(self, torque):
+        """Runs one sample period with `torque` (None: the safe torque).
+        A real plant writes it to its drives here; this one has none."""
+
     def publish(self):
+        q, dq, force_n, wrench, in_contact = self.reading()
         state = JointState()
         state.magic = JOINT_STATE_MAGIC
         state.layout_version = LAYOUT_VERSION
-        state.flags = self.flags
+        flags = self.flags & ~(STATE_IN_CONTACT | STATE_WRENCH_VALID)
+        if in_contact:
+            flags |= STATE_IN_CONTACT
         state.sequence = self.sequence
         # --break no-echo: never answers.
         state.last_command_sequence = 0 if self.breakage == "no-echo" else self.last_processed
         state.stamp_ns = monotonic_ns()
-        state.time_s = self.sequence * SAMPLE_PERIOD_S
-        # ctypes zeroes the slots above joint_count and the wrench (not
-        # measured here: WRENCH_VALID stays clear).
+        state.time_s = self.sequence * self.period_s
+        # ctypes zeroes the slots above joint_count, and the wrench unless
+        # one is measured (then WRENCH_VALID).
         state.joint_count = self.joint_count
-        state.q_rad[0], state.q_rad[1] = Q_RAD
-        # No physics: the joints are at rest, unless a NaN torque was
-        # "applied" (--break apply-nan), which the state shows as dq = NaN.
-        nan = self.torque is not None and any(math.isnan(t) for t in self.torque)
-        dq = math.nan if nan else 0.0
-        state.dq_rad_s[0], state.dq_rad_s[1] = dq, dq
-        state.contact_force_n = 0.0
+        for i, value in enumerate(q):
+            state.q_rad[i] = value
+        for i, value in enumerate(dq):
+            state.dq_rad_s[i] = value
+        state.contact_force_n = force_n
+        if wrench is not None:
+            flags |= STATE_WRENCH_VALID
+            for i, value in enumerate(wrench):
+                state.wrench[i] = value
+        state.flags = flags
         self.ports["state"].send_copy(state)
         # Wakes a controller that blocks on state_ready; one that polls does
         # not need it.
@@ -583,11 +643,11 @@ class Bridge:
         self.counts["states_published"] += 1
 
     def integrate(self):
-        """One sample with self.torque (here: time advances, nothing
-        moves), then its state."""
+        """One sample with self.torque (advance), then its state."""
         self.counts["samples"] += 1
         if self.torque is None:
             self.counts["safe_torque_samples"] += 1
+        self.advance(self.torque)
         self.sequence += 1
         self.publish()
 
@@ -620,9 +680,11 @@ class Bridge:
             return "rejected_limit"
         return "applied"
 
-    def dispatch(self, cmd, origin, now_ns):
+    def dispatch(self, cmd, origin, now_ns, sample=True):
         """Pairing first: a foreign command is only counted (unless the
-        paired controller turns out to be gone); any other is judged."""
+        paired controller turns out to be gone); any other is judged, and
+        with `sample` (follow clocking) its sample is run. Returns the
+        verdict, None for a foreign command."""
         publisher = origin[0]
         if self.paired is not None and publisher != self.paired[0]:
             if self.breakage != "no-pairing" and not self.paired_controller_gone(now_ns):
@@ -630,10 +692,16 @@ class Bridge:
                 return None
         if self.paired is not None and publisher == self.paired[0]:
             self.last_paired_command_ns = now_ns
-        return self.handle(cmd, origin, now_ns)
+        verdict = self.judge(cmd, origin, now_ns)
+        if sample:
+            # Follow clocking: one new state per command judged, whatever
+            # the verdict.
+            self.integrate()
+        return verdict
 
-    def handle(self, cmd, origin, now_ns):
-        """Judges one command, counts it, and runs its sample."""
+    def judge(self, cmd, origin, now_ns):
+        """Judges one command and counts it; sets the torque of the samples
+        that follow (self.torque) and the flags."""
         if (self.breakage == "per-controller-sequences" and self.paired is None
                 and origin[0] != self.last_judged_publisher
                 and cmd.magic == TORQUE_COMMAND_MAGIC
@@ -670,13 +738,20 @@ class Bridge:
             if self.tripped:
                 self.tripped = False
                 self.flags &= ~STATE_WATCHDOG_TRIPPED
-                log(f"command {cmd.sequence} applied: watchdog cleared")
+                self.log(f"command {cmd.sequence} applied: watchdog cleared")
             if self.paired is None:
                 self.pair(origin, cmd.sequence, now_ns)
-            if self.watchdog_ns == 0 and not self.no_deadline and self.deadline_warning_due:
-                self.deadline_warning_due = False
-                log("warning: the watchdog is off but the controller has a deadline "
-                    "(its commands lack NO_DEADLINE): nothing guards a controller that stops")
+            if self.deadline_warning_due:
+                if self.watchdog_ns == 0 and not self.no_deadline:
+                    self.deadline_warning_due = False
+                    self.log("warning: the watchdog is off but the controller has a deadline "
+                             "(its commands lack NO_DEADLINE): nothing guards a controller "
+                             "that stops")
+                elif self.free_run and self.no_deadline:
+                    self.deadline_warning_due = False
+                    self.log("warning: a lockstep controller (NO_DEADLINE) on a free-run "
+                             "plant: the run is not deterministic, and the watchdog stays "
+                             "armed")
         else:
             # The safe torque ("disabled", or refused); nothing to hold.
             self.torque = None
@@ -687,12 +762,13 @@ class Bridge:
             self.disarmed = True
             keep = bool(cmd.flags & COMMAND_KEEP_PAIRED)
             if keep:
-                log(f"command {cmd.sequence} disabled (KEEP_PAIRED): safe torque, still paired")
+                self.log(f"command {cmd.sequence} disabled (KEEP_PAIRED): safe torque, "
+                         "still paired")
             else:
                 # The controller signs off: the next one may pair.
                 if self.paired is not None and origin[0] == self.paired[0]:
                     self.paired = None
-                log(f"command {cmd.sequence} disabled: safe torque")
+                self.log(f"command {cmd.sequence} disabled: safe torque")
         if verdict in ("applied", "disabled", "rejected_joint_count", "rejected_nonfinite",
                        "rejected_limit"):
             # Processed: the next state answers it (last_command_sequence).
@@ -702,9 +778,6 @@ class Bridge:
         if verdict == "rejected_stale" and origin[0] != self.last_judged_publisher:
             self.warn_stale(cmd.sequence, now_ns)
         self.last_judged_publisher = origin[0]
-        # Follow clocking: one new state per command judged, whatever the
-        # verdict.
-        self.integrate()
         return verdict
 
     def pair(self, origin, sequence, now_ns):
@@ -712,30 +785,31 @@ class Bridge:
         self.last_paired_command_ns = now_ns
         self.deadline_warning_due = True
         self.counts["pairings"] += 1
-        log(f"paired with publisher {origin[0]:#x} (command {sequence}): "
-            "commands of other publishers are ignored")
+        self.log(f"paired with publisher {origin[0]:#x} (command {sequence}): "
+                 "commands of other publishers are ignored")
 
     def note_foreign(self, now_ns):
         """Counts a foreign command; a line at most once a second."""
         self.counts["commands_foreign"] += 1
         self.foreign_unreported += 1
         if now_ns - self.last_foreign_warning_ns >= WARNING_INTERVAL_NS:
-            log(f"warning: ignored {self.foreign_unreported} command(s) from a publisher "
-                f"other than the paired controller ({self.counts['commands_foreign']} in all)")
+            self.log(f"warning: ignored {self.foreign_unreported} command(s) from a "
+                     f"publisher other than the paired controller "
+                     f"({self.counts['commands_foreign']} in all)")
             self.foreign_unreported = 0
             self.last_foreign_warning_ns = now_ns
 
     def warn_stale(self, sequence, now_ns):
         if now_ns - self.last_stale_warning_ns >= WARNING_INTERVAL_NS:
             self.last_stale_warning_ns = now_ns
-            log(f"warning: a new publisher's command {sequence} is stale (at or below "
-                f"{self.reference}): number commands from CLOCK_MONOTONIC ns")
+            self.log(f"warning: a new publisher's command {sequence} is stale (at or "
+                     f"below {self.reference}): number commands from CLOCK_MONOTONIC ns")
 
     def warn_joint_count(self, joint_count, now_ns):
         if now_ns - self.last_joint_count_warning_ns >= WARNING_INTERVAL_NS:
             self.last_joint_count_warning_ns = now_ns
-            log(f"warning: refused a command for {joint_count} joints: this bridge has "
-                f"{self.joint_count}")
+            self.log(f"warning: refused a command for {joint_count} joints: this bridge "
+                     f"has {self.joint_count}")
 
     def paired_controller_gone(self, now_ns):
         """A foreign command came: unpairs if the paired controller has been
@@ -743,7 +817,7 @@ class Bridge:
         alive. The node list is read at most once per
         LIVENESS_CHECK_INTERVAL_NS, so that no foreign traffic can slow the
         clock."""
-        silent_ns = max(self.watchdog_periods, MIN_SILENT_PERIODS) * SAMPLE_PERIOD_NS
+        silent_ns = max(self.watchdog_periods, MIN_SILENT_PERIODS) * self.period_ns
         if now_ns - self.last_paired_command_ns <= silent_ns:
             return False
         if now_ns < self.next_liveness_check_ns:
@@ -752,7 +826,7 @@ class Bridge:
         self.counts["liveness_checks"] += 1
         if self.node_alive(self.paired[1]):
             return False
-        log("the paired controller's node is gone: unpaired, the next controller may pair")
+        self.log("the paired controller's node is gone: unpaired, the next controller may pair")
         self.paired = None
         return True
 
@@ -764,7 +838,7 @@ class Bridge:
             states = iox2.Node.list(iox2.ServiceType.Ipc, node.config)
         except iox2.NodeListFailure as e:
             # Cannot tell: stay paired rather than let another controller in.
-            log(f"the node list could not be read ({e!r}): still paired")
+            self.log(f"the node list could not be read ({e!r}): still paired")
             return True
         # An entry is NodeState.Alive/Dead/Inaccessible/Undefined; its [0]
         # is the node's view, whose id is its UniqueNodeId.
@@ -777,8 +851,10 @@ class Bridge:
         return alive
 
     def watchdog_armed(self):
+        # A free-run plant keeps its own clock, so NO_DEADLINE does not
+        # disarm it.
         return (self.watchdog_ns > 0 and self.applied_once and not self.disarmed
-                and not self.no_deadline)
+                and (self.free_run or not self.no_deadline))
 
     def watchdog_expired(self, now_ns):
         """Armed, and no command applied for more than the watchdog time."""
@@ -794,7 +870,7 @@ class Bridge:
             if (self.hold_torque is not None
                     and now_ns - self.last_applied_ns <= self.hold_end_ns):
                 if not self.flags & STATE_TORQUE_HELD:
-                    log("no command within the watchdog time: holding the last torque")
+                    self.log("no command within the watchdog time: holding the last torque")
                 # A real plant applies self.hold_torque again here.
                 self.torque = self.hold_torque
                 self.flags |= STATE_TORQUE_HELD
@@ -812,7 +888,8 @@ class Bridge:
         self.flags |= STATE_WATCHDOG_TRIPPED
         self.counts["watchdog_trips"] += 1
         silent_ms = (now_ns - self.last_applied_ns) / 1e6
-        log(f"no command applied for {silent_ms:.1f} ms: watchdog tripped, safe torque, own clock")
+        self.log(f"no command applied for {silent_ms:.1f} ms: watchdog tripped, safe torque, "
+                 "own clock")
 
     def poll_for_command(self, until_ns):
         """Polls the subscriber until a command waits or until_ns: 100 us
@@ -855,11 +932,11 @@ class Bridge:
             # flag. Anything else is worth a line.
             self.counts["wait_errors"] += 1
             if DEBUG:
-                log(f"timed_wait: {e!r}")
+                self.log(f"timed_wait: {e!r}")
 
     def run(self, max_commands, stop, deadline_ns):
         self.publish()
-        log(f"ready, pid {os.getpid()}")
+        self.log(f"ready, pid {os.getpid()}")
         last_publish_ns = monotonic_ns()
         own_clock = False
         next_tick_ns = 0
@@ -873,7 +950,7 @@ class Bridge:
                     last_publish_ns = monotonic_ns()
             now = monotonic_ns()
             if deadline_ns and now >= deadline_ns:
-                log("--timeout reached")
+                self.log("--timeout reached")
                 break
             if self.watchdog_expired(now):
                 # Take over the clock: one sample at once, then one per
@@ -887,10 +964,7 @@ class Bridge:
                 if now >= next_tick_ns:
                     self.silence_sample(now)
                     last_publish_ns = now
-                    next_tick_ns += SAMPLE_PERIOD_NS
-                    if next_tick_ns <= now:
-                        # Missed whole periods are skipped, not caught up.
-                        next_tick_ns = now + SAMPLE_PERIOD_NS - (now - next_tick_ns) % SAMPLE_PERIOD_NS
+                    next_tick_ns = next_tick_after(next_tick_ns, now, self.period_ns)
                 if got is None:
                     self.poll_for_command(next_tick_ns)
                 continue
@@ -912,6 +986,52 @@ class Bridge:
                 # republication: a command that came without a notification
                 # is still picked up within a few ms.
                 self.wait_for_command(max(1, min(1_000_000, until_republish)))
+
+    def run_free_run(self, max_commands, stop, deadline_ns):
+        """Free-run clocking (CONTRACT.md "Plant, free-run clocking"): the
+        bridge's own clock, one sample per period on absolute
+        CLOCK_MONOTONIC deadlines (whole missed periods skipped). At each
+        tick it judges every command received since the last one, oldest
+        first, then runs the sample with the torque of the last verdict
+        (the safe torque before the first command), or the watchdog's
+        (hold stage, then the safe torque), and publishes its state, which
+        answers the commands judged at that tick. command_ready is not
+        waited on."""
+        self.publish()
+        self.log(f"ready, pid {os.getpid()} (free-run clocking)")
+        next_tick_ns = monotonic_ns() + self.period_ns
+        while not stop["now"]:
+            if max_commands and self.counts["commands_received"] >= max_commands:
+                break
+            now = monotonic_ns()
+            if deadline_ns and now >= deadline_ns:
+                self.log("--timeout reached")
+                break
+            if now < next_tick_ns:
+                # time.sleep is clock_nanosleep on CLOCK_MONOTONIC; a signal
+                # ends it early, and the loop sleeps again to the same tick.
+                time.sleep((next_tick_ns - now) / 1e9)
+                continue
+            while True:
+                got = self.receive()
+                if got is None:
+                    break
+                self.dispatch(got[0], got[1], now, sample=False)
+            if self.watchdog_expired(now):
+                self.silence_sample(now)
+            else:
+                self.integrate()
+            next_tick_ns = next_tick_after(next_tick_ns, monotonic_ns(), self.period_ns)
+
+
+def next_tick_after(tick_ns, now_ns, period_ns):
+    """The tick after `tick_ns`; if that one has passed by `now_ns`, the
+    first one of the same grid after now (missed periods are skipped, not
+    caught up)."""
+    tick_ns += period_ns
+    if tick_ns <= now_ns:
+        tick_ns = now_ns + period_ns - (now_ns - tick_ns) % period_ns
+    return tick_ns
 
 
 def main():

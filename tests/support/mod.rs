@@ -10,6 +10,8 @@
 // Every test crate compiles its own copy of this module and uses only part of it.
 #![allow(dead_code)]
 
+pub mod conform;
+
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::os::unix::process::ExitStatusExt;
@@ -628,6 +630,50 @@ pub fn python_ready(test: &str) -> bool {
         "{test}: {problem}. Run `python3 -m pip install iceoryx2=={ICEORYX2_PY_VERSION}` \
          (or set NNCOMP_SKIP_PYTHON_BRIDGE=1 to skip this test)"
     );
+}
+
+/// The `mujoco` Python package version the MuJoCo bridge was checked
+/// against (the pip line of README.md and .ci/run).
+pub const MUJOCO_PY_VERSION: &str = "4.1.0";
+
+/// Whether examples/mujoco_bridge.py can run: the Python side of
+/// [`python_ready`] (which panics without iceoryx2), and the `mujoco`
+/// package. Without `mujoco` the test is skipped with the reason printed;
+/// another version than [`MUJOCO_PY_VERSION`] runs, with a note.
+pub fn mujoco_ready(test: &str) -> bool {
+    if !python_ready(test) {
+        return false;
+    }
+    let probe = Command::new("python3")
+        .args(["-c", "import mujoco; print(mujoco.__version__)"])
+        .output();
+    match probe {
+        Ok(out) if out.status.success() => {
+            let version = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+            if version != MUJOCO_PY_VERSION {
+                eprintln!(
+                    "{test}: python3 has mujoco {version}, the bridge was checked against \
+                     {MUJOCO_PY_VERSION}; running anyway"
+                );
+            }
+            true
+        }
+        Ok(out) => {
+            eprintln!(
+                "{test}: skipped: `python3 -c \"import mujoco\"` failed ({}). Run \
+                 `python3 -m pip install mujoco=={MUJOCO_PY_VERSION}` to run it",
+                String::from_utf8_lossy(&out.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("no message")
+            );
+            false
+        }
+        Err(e) => {
+            eprintln!("{test}: skipped: cannot run python3: {e}");
+            false
+        }
+    }
 }
 
 /// Runs `nncomp sim` and `nncomp run --lockstep` with the config file
