@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The paper's five-bar simulated by MuJoCo, as a plant-side bridge.
+"""The paper's five-bar, or a URDF arm, simulated by MuJoCo, as a
+plant-side bridge.
 
 It serves `nncomp/<instance>/...` in `nncomp-plant`'s place, with a physics
 engine nobody in this project wrote: the real `nncomp-controller` (lockstep
@@ -24,12 +25,17 @@ others are the controller's, or the project's own simulator's, and are not
 read here):
 
 - `[run] sample_period_s`: T;
-- `[robot] link1_m, link2_m, elbow` (`model` must be "five-bar");
-- `[surface] point_m, normal` (a plane perpendicular to the x-y plane);
+- `[robot] link1_m, link2_m, elbow` for the five-bar; for `model =
+  "urdf"`, `urdf, base_link, tool_link, tool_offset_m, gravity_m_s2,
+  home_q_rad, tool_orientation` instead, the arm built by
+  examples/mujoco_arm.py (its docstring: how the URDF is loaded and where
+  the arm starts);
+- `[surface] point_m, normal` (for the five-bar, a plane perpendicular to
+  the x-y plane);
 - `[plant] clock, torque_limit_nm, safe_torque, safe_damping_nm_s,
   watchdog_periods, hold_last_periods, initial_position_m, initial_gap_m`
   (`over_limit` must be "reject");
-- `[plant.dynamics] m11, m22, m12, coriolis`;
+- `[plant.dynamics] m11, m22, m12, coriolis` (the five-bar's);
 - `[plant.sensors]` (below).
 
 `[plant.contact]` and `[plant] substeps` describe the project's own wall and
@@ -127,7 +133,13 @@ the same SplitMix64 generator and Box-Muller draw from `seed` (one draw per
 sample, also for the initial state); each angle rounded to
 2 pi / encoder_counts_per_rev; velocity exact, or "differenced" (the
 quantised angles differenced over one sample, 0 for the initial state).
-`force_sensor = "six-axis"` (URDF arms only) is refused. The safe torque
+A URDF arm publishes its N joints (joint_count N) and reads the force as
+nncomp-plant's arm does: along the normal, without a wrench (WRENCH_VALID
+clear), or with `force_sensor = "six-axis"` the wrench the frictionless
+surface exerts on the tool, lambda R^T n in the tool frame and no moment,
+each axis read with the noise, bias and resolution (six draws after the
+normal force's), and `contact_force_n = n . R(q) f` at the measured
+angles. The safe torque
 ("damping": -D q', or "zero") uses the measured velocity, as nncomp-plant's
 runtime does.
 
@@ -155,6 +167,8 @@ except ImportError as e:  # pragma: no cover - depends on the machine
     raise SystemExit(f"mujoco_bridge: cannot import mujoco ({e}): "
                      "python3 -m pip install mujoco==4.1.0")
 
+import mujoco_arm
+
 NAME = "mujoco_bridge"
 HERE = os.path.dirname(os.path.abspath(__file__))
 PRESET_DIR = os.path.join(HERE, os.pardir, "presets")
@@ -164,7 +178,12 @@ DEFAULT_PRESET = "tuned-case1"
 # (the reference of the format).
 DEFAULTS = {
     "run": {"sample_period_s": 0.001},
-    "robot": {"model": "five-bar", "link1_m": 0.4, "link2_m": 0.61, "elbow": "up"},
+    "robot": {
+        "model": "five-bar", "link1_m": 0.4, "link2_m": 0.61, "elbow": "up",
+        # A URDF arm's (docs/ROBOTS.md); gravity None: (0, 0, -9.81).
+        "urdf": "", "base_link": "", "tool_link": "", "tool_offset_m": [0.0, 0.0, 0.0],
+        "gravity_m_s2": None, "home_q_rad": [], "tool_orientation": "normal",
+    },
     "surface": {"kind": "plane", "point_m": [0.55, 0.0, 0.0], "normal": [1.0, 0.0, 0.0]},
     "plant": {
         "clock": "follow",
@@ -244,10 +263,23 @@ def load_experiment(preset, config_path):
     if not os.path.isfile(path):
         known = sorted(n[:-5] for n in os.listdir(PRESET_DIR) if n.endswith(".toml"))
         fail(f"unknown preset {preset!r}; known: {', '.join(known)}")
-    merge(experiment, read_toml(path, "preset"))
+    merge(experiment, resolved(read_toml(path, "preset"), PRESET_DIR))
     if config_path:
-        merge(experiment, read_toml(config_path, "--config"))
+        merge(experiment, resolved(read_toml(config_path, "--config"),
+                                   os.path.dirname(os.path.abspath(config_path))))
     return experiment
+
+
+def resolved(layer, directory):
+    """`layer` with a relative `[robot] urdf` read from `directory`, the
+    directory of the file that names it (as the Rust loader reads it);
+    `builtin:NAME` stays."""
+    robot = layer.get("robot", {})
+    urdf = robot.get("urdf")
+    if isinstance(urdf, str) and urdf and not urdf.startswith("builtin:") \
+            and not os.path.isabs(urdf):
+        robot["urdf"] = os.path.join(directory, urdf)
+    return layer
 
 
 def number(table, section, key, check=None, rule=""):
@@ -267,32 +299,31 @@ def choice(table, section, key, allowed):
     return value
 
 
-class Setup:
-    """The numbers of the experiment this bridge uses, checked."""
+def unit_normal(surface):
+    """`[surface] point_m` and the unit `normal`, checked, as 3-tuples."""
+    choice(surface, "surface", "kind", ("plane",))
+    point, normal = surface["point_m"], surface["normal"]
+    if len(point) != 3 or len(normal) != 3:
+        fail("surface.point_m and surface.normal take three numbers")
+    length = math.sqrt(sum(v * v for v in normal))
+    if not math.isfinite(length) or abs(length - 1.0) > UNIT_TOLERANCE:
+        fail(f"surface.normal = {normal!r}: must be a unit vector")
+    return tuple(float(v) for v in point), tuple(v / length for v in normal)
+
+
+class Runtime:
+    """What every robot of this bridge reads: `[run] sample_period_s`, the
+    runtime keys of `[plant]` and `[plant.sensors]`, checked."""
+
+    # The force sensors the robot can have.
+    force_sensors = ("normal",)
 
     def __init__(self, experiment):
-        run, robot, surface = experiment["run"], experiment["robot"], experiment["surface"]
-        plant = experiment["plant"]
-        dynamics, sensors = plant["dynamics"], plant["sensors"]
+        run, plant, sensors = experiment["run"], experiment["plant"], experiment["plant"]["sensors"]
         positive = (lambda v: v > 0, "must be > 0")
         self.period_s = number(run, "run", "sample_period_s", lambda v: 1e-5 <= v <= 0.1,
                                "must be in [1e-5, 0.1]")
         self.period_ns = round(self.period_s * 1e9)
-        choice(robot, "robot", "model", ("five-bar",))
-        self.l1 = number(robot, "robot", "link1_m", *positive)
-        self.l2 = number(robot, "robot", "link2_m", *positive)
-        self.elbow = choice(robot, "robot", "elbow", ("up", "down"))
-        choice(surface, "surface", "kind", ("plane",))
-        point, normal = surface["point_m"], surface["normal"]
-        if len(point) != 3 or len(normal) != 3:
-            fail("surface.point_m and surface.normal take three numbers")
-        length = math.sqrt(sum(v * v for v in normal))
-        if not math.isfinite(length) or abs(length - 1.0) > UNIT_TOLERANCE:
-            fail(f"surface.normal = {normal!r}: must be a unit vector")
-        if normal[2] != 0.0:
-            fail(f"surface.normal = {normal!r}: the five-bar needs z = 0")
-        self.point = (float(point[0]), float(point[1]))
-        self.normal = (normal[0] / length, normal[1] / length)
         self.clock = choice(plant, "plant", "clock", ("follow", "free-run"))
         self.torque_limit_nm = number(plant, "plant", "torque_limit_nm", *positive)
         choice(plant, "plant", "over_limit", ("reject",))
@@ -305,19 +336,8 @@ class Setup:
         self.hold_periods = int(number(plant, "plant", "hold_last_periods",
                                        lambda v: 0 <= v <= 1000 and v == int(v),
                                        "must be a whole number in [0, 1000]"))
-        self.initial_position_m = number(plant, "plant", "initial_position_m")
         self.initial_gap_m = number(plant, "plant", "initial_gap_m", lambda v: 0 <= v <= 0.1,
                                     "must be in [0, 0.1]")
-        d = "plant.dynamics"
-        self.m11 = number(dynamics, d, "m11", *positive)
-        self.m22 = number(dynamics, d, "m22", *positive)
-        self.m12 = number(dynamics, d, "m12", lambda v: abs(v) < math.sqrt(self.m11 * self.m22),
-                          "must satisfy |m12| < sqrt(m11 m22)")
-        self.coriolis = number(dynamics, d, "coriolis")
-        if abs(self.coriolis - self.m12) > 1e-12 * max(1.0, abs(self.m12)):
-            fail(f"plant.dynamics.coriolis = {self.coriolis!r} differs from m12 = {self.m12!r}: "
-                 "MuJoCo's Coriolis terms follow from its mass matrix, which gives "
-                 "coriolis = m12 (the printed 0.476 of eq. 44 is no mechanism)")
         s = "plant.sensors"
         self.seed = int(number(sensors, s, "seed", lambda v: v >= 0 and v == int(v),
                                "must be a whole number >= 0"))
@@ -330,7 +350,82 @@ class Setup:
                                          lambda v: v == 0 or 256 <= v <= 2**32,
                                          "must be 0 (exact) or in [256, 2^32]"))
         self.velocity = choice(sensors, s, "velocity", ("exact", "differenced"))
-        choice(sensors, s, "force_sensor", ("normal",))
+        self.force_sensor = choice(sensors, s, "force_sensor", self.force_sensors)
+
+
+class Setup(Runtime):
+    """The five-bar's experiment (`[robot] model = "five-bar"`), checked."""
+
+    joint_count = 2
+
+    def __init__(self, experiment):
+        super().__init__(experiment)
+        robot, plant = experiment["robot"], experiment["plant"]
+        dynamics = plant["dynamics"]
+        positive = (lambda v: v > 0, "must be > 0")
+        choice(robot, "robot", "model", ("five-bar",))
+        self.l1 = number(robot, "robot", "link1_m", *positive)
+        self.l2 = number(robot, "robot", "link2_m", *positive)
+        self.elbow = choice(robot, "robot", "elbow", ("up", "down"))
+        point, normal = unit_normal(experiment["surface"])
+        if normal[2] != 0.0:
+            fail(f"surface.normal = {list(normal)!r}: the five-bar needs z = 0")
+        self.point = point[:2]
+        self.normal = normal[:2]
+        self.initial_position_m = number(plant, "plant", "initial_position_m")
+        d = "plant.dynamics"
+        self.m11 = number(dynamics, d, "m11", *positive)
+        self.m22 = number(dynamics, d, "m22", *positive)
+        self.m12 = number(dynamics, d, "m12", lambda v: abs(v) < math.sqrt(self.m11 * self.m22),
+                          "must satisfy |m12| < sqrt(m11 m22)")
+        self.coriolis = number(dynamics, d, "coriolis")
+        if abs(self.coriolis - self.m12) > 1e-12 * max(1.0, abs(self.m12)):
+            fail(f"plant.dynamics.coriolis = {self.coriolis!r} differs from m12 = {self.m12!r}: "
+                 "MuJoCo's Coriolis terms follow from its mass matrix, which gives "
+                 "coriolis = m12 (the printed 0.476 of eq. 44 is no mechanism)")
+
+
+class ArmSetup(Runtime):
+    """A URDF arm's experiment (`[robot] model = "urdf"`), checked; the
+    arm itself is built by examples/mujoco_arm.py."""
+
+    force_sensors = ("normal", "six-axis")
+
+    def __init__(self, experiment):
+        super().__init__(experiment)
+        robot = experiment["robot"]
+        r = "robot"
+        self.urdf = robot["urdf"]
+        if not isinstance(self.urdf, str) or not self.urdf:
+            fail("robot.urdf must name the URDF (a file, or builtin:NAME)")
+        self.tool_link = robot["tool_link"]
+        if not isinstance(self.tool_link, str) or not self.tool_link:
+            fail("robot.tool_link must name the link that carries the tool")
+        self.base_link = robot["base_link"]
+        self.tool_offset_m = vector(robot, r, "tool_offset_m", 3)
+        gravity = robot["gravity_m_s2"]
+        self.gravity_m_s2 = ((0.0, 0.0, -9.81) if gravity is None
+                             else vector(robot, r, "gravity_m_s2", 3))
+        self.home_q_rad = vector(robot, r, "home_q_rad", None)
+        self.tool_orientation = choice(robot, r, "tool_orientation", ("normal", "home"))
+        self.point, self.normal = unit_normal(experiment["surface"])
+
+
+def vector(table, section, key, length):
+    value = table[key]
+    if not isinstance(value, list) or (length is not None and len(value) != length) or \
+            not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and math.isfinite(v) for v in value):
+        fail(f"{section}.{key} = {value!r}: must be "
+             + (f"{length} " if length else "") + "finite numbers")
+    return tuple(float(v) for v in value)
+
+
+def setup_of(experiment):
+    """The robot's setup: the five-bar's or a URDF arm's."""
+    if experiment["robot"]["model"] == "urdf":
+        return ArmSetup(experiment)
+    return Setup(experiment)
 
 
 # ---------------------------------------------------------------------------
@@ -540,35 +635,46 @@ class BridgeFault(Exception):
 
 
 class MujocoBridge(wire.Bridge):
-    """The contract (wire.Bridge) with the MuJoCo five-bar behind it."""
+    """The contract (wire.Bridge) with a MuJoCo robot behind it: the
+    five-bar (`Setup`) or a URDF arm (`ArmSetup`)."""
 
     name = NAME
 
     def __init__(self, ports, setup, options):
         watchdog = 0 if options.no_watchdog else setup.watchdog_periods
+        self.sim, start = build(setup, options)
         super().__init__(ports, setup.torque_limit_nm, watchdog, setup.hold_periods,
-                         period_ns=setup.period_ns, clock=options.clock)
+                         period_ns=setup.period_ns, clock=options.clock,
+                         joint_count=len(start))
         self.setup = setup
-        self.sim = MujocoFiveBar(setup, options)
-        self.sim.set_state(start_configuration(setup), (0.0, 0.0))
+        self.arm = isinstance(setup, ArmSetup)
+        self.sim.set_state(start, [0.0] * len(start))
         self.rng = SplitMix64(setup.seed)
         self.previous_q = None
         self.counts["max_penetration_m"] = 0.0
         self.counts["samples_out_of_contact"] = 0
         self.last = self.measure()
 
+    def read_force(self, value):
+        """One axis of the force sensor: noise, bias, resolution."""
+        s = self.setup
+        if s.noise_sigma > 0.0:
+            value += s.noise_sigma * self.rng.next_gaussian()
+        value += s.force_bias
+        if s.force_resolution > 0.0:
+            value = quantise(value, s.force_resolution)
+        return value
+
     def measure(self):
-        """The sensors at the current sample instant (once per sample)."""
+        """The sensors at the current sample instant (once per sample), in
+        the order of the project's sensors: the force along the normal,
+        the encoders, the velocity, then (six-axis) the wrench's axes."""
         s = self.setup
         q_true, dq_true = self.sim.state()
-        force, deepest = self.sim.contact()
+        force_true, deepest = self.sim.contact()
         if deepest is not None:
             self.counts["max_penetration_m"] = max(self.counts["max_penetration_m"], -deepest)
-        if s.noise_sigma > 0.0:
-            force += s.noise_sigma * self.rng.next_gaussian()
-        force += s.force_bias
-        if s.force_resolution > 0.0:
-            force = quantise(force, s.force_resolution)
+        force = self.read_force(force_true)
         q = tuple(float(v) for v in q_true)
         if s.counts_per_rev:
             step = 2.0 * math.pi / s.counts_per_rev
@@ -576,22 +682,38 @@ class MujocoBridge(wire.Bridge):
         if s.velocity == "exact":
             dq = tuple(float(v) for v in dq_true)
         elif self.previous_q is None:
-            dq = (0.0, 0.0)
+            dq = (0.0,) * len(q)
         else:
             dq = tuple((a - b) / s.period_s for a, b in zip(q, self.previous_q))
         self.previous_q = q
         n = s.normal
-        wrench = (force * n[0], force * n[1], 0.0, 0.0, 0.0, 0.0)
+        if not self.arm:
+            # The five-bar's wrench: lambda n, base frame (its tool frame).
+            wrench = (force * n[0], force * n[1], 0.0, 0.0, 0.0, 0.0)
+        elif s.force_sensor == "six-axis":
+            # What the surface exerts on the tool, in the tool frame: the
+            # frictionless contact's lambda n turned by R^T, no moment about
+            # the tool point; each axis read; then the controller's own
+            # projection at the measured angles, n . R(q) f.
+            _, rotation = self.sim.tool_pose()
+            true = np.concatenate([rotation.T @ (force_true * np.asarray(n)), np.zeros(3)])
+            wrench = tuple(self.read_force(float(v)) for v in true)
+            _, measured = self.sim.tool_pose(q)
+            force = float(np.asarray(n) @ (measured @ np.asarray(wrench[:3])))
+        else:
+            # A sensor along the normal only: no wrench (WRENCH_VALID clear),
+            # as nncomp-plant's arm.
+            wrench = None
         return q, dq, float(force), wrench, deepest is not None
 
     def reading(self):
         return self.last
 
     def safe(self):
-        if self.setup.safe_torque == "zero":
-            return (0.0, 0.0)
         dq = self.last[1]
-        return (-self.setup.safe_damping * dq[0], -self.setup.safe_damping * dq[1])
+        if self.setup.safe_torque == "zero":
+            return tuple(0.0 for _ in dq)
+        return tuple(-self.setup.safe_damping * v for v in dq)
 
     def advance(self, torque):
         if not self.sim.step(torque if torque is not None else self.safe()):
@@ -602,21 +724,56 @@ class MujocoBridge(wire.Bridge):
             self.counts["samples_out_of_contact"] += 1
 
 
+def build(setup, options):
+    """The MuJoCo model of `setup` and the joint state it starts at."""
+    if not isinstance(setup, ArmSetup):
+        return MujocoFiveBar(setup, options), start_configuration(setup)
+    try:
+        arm = mujoco_arm.MujocoArm(
+            setup.urdf, setup.tool_link, setup.base_link, setup.tool_offset_m,
+            setup.gravity_m_s2, setup.point, setup.normal, setup.period_s, options.substeps,
+            options.integrator, options.solref, options.solimp, options.tool_radius_m)
+        if len(setup.home_q_rad) != arm.n:
+            fail(f"robot.home_q_rad has {len(setup.home_q_rad)} values; the chain has "
+                 f"{arm.n} joints ({', '.join(arm.joint_names)})")
+        start = arm.start_configuration(setup.home_q_rad, setup.tool_orientation,
+                                        setup.initial_gap_m)
+    except mujoco_arm.ArmError as e:
+        fail(str(e))
+    return arm, [float(v) for v in start]
+
+
 def print_states(setup, options, path):
     """--states: M and the bias in nncomp's coordinates, and the tool point,
     for each {"q": [..], "dq": [..]} line of `path` (- for stdin)."""
-    sim = MujocoFiveBar(setup, options)
+    sim, start = build(setup, options)
     with (open(path) if path != "-" else sys.stdin) as lines:
         for line in lines:
             if not line.strip():
                 continue
             state = json.loads(line)
-            sim.set_state(state["q"], state.get("dq", [0.0, 0.0]))
+            sim.set_state(state["q"], state.get("dq", [0.0] * len(start)))
+            mass = sim.mass_matrix()
             print(json.dumps({
-                "mass_matrix": sim.mass_matrix().tolist(),
-                "bias": sim.bias().tolist(),
-                "tool_position_m": sim.tool_position(),
+                "mass_matrix": [[float(v) for v in row] for row in mass],
+                "bias": [float(v) for v in sim.bias()],
+                "tool_position_m": [float(v) for v in sim.tool_pose()[0]]
+                if isinstance(setup, ArmSetup) else sim.tool_position(),
             }))
+
+
+def print_start(setup, options):
+    """--start: the joint state the bridge starts at (`nncomp model --preset
+    NAME --start`'s keys where they exist)."""
+    sim, start = build(setup, options)
+    out = {"start_q_rad": start}
+    if isinstance(setup, ArmSetup):
+        sim.set_state(start, [0.0] * len(start))
+        position, rotation = sim.tool_pose()
+        out = {"joints": sim.joint_names, "home_q_rad": list(setup.home_q_rad),
+               "start_q_rad": start, "tool_position_m": [float(v) for v in position],
+               "tool_rotation": [[float(v) for v in row] for row in rotation]}
+    print(json.dumps(out))
 
 
 def options_parser():
@@ -649,6 +806,8 @@ def options_parser():
     p.add_argument("--states", metavar="FILE",
                    help="print M, the bias and the tool point in nncomp's coordinates for "
                    "each JSON line {\"q\": [..], \"dq\": [..]} of FILE (- for stdin), and exit")
+    p.add_argument("--start", action="store_true",
+                   help="print the joint state the bridge starts at as JSON, and exit")
     p.add_argument("--print-mjcf", action="store_true", help="print the MJCF model and exit")
     return p
 
@@ -664,13 +823,20 @@ def main():
         options.solimp = [*options.solimp, *DEFAULT_SOLIMP[3:]]
     if not (options.tool_radius_m > 0 and math.isfinite(options.tool_radius_m)):
         parser.error("--tool-radius-m must be > 0")
-    setup = Setup(load_experiment(options.preset, options.config))
+    setup = setup_of(load_experiment(options.preset, options.config))
     options.clock = options.clock or setup.clock
     if options.print_mjcf:
-        print(mjcf(setup, options), end="")
+        if isinstance(setup, ArmSetup):
+            sim, _ = build(setup, options)
+            print(sim.spec.to_xml(), end="")
+        else:
+            print(mjcf(setup, options), end="")
         return
     if options.states:
         print_states(setup, options, options.states)
+        return
+    if options.start:
+        print_start(setup, options)
         return
     if not options.instance:
         parser.error("--instance is required to serve (or --states, --print-mjcf)")

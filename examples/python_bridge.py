@@ -503,9 +503,12 @@ class Bridge:
     name = "python_bridge"
 
     def __init__(self, ports, torque_limit_nm, watchdog_periods=3, hold_periods=20,
-                 breakage=None, period_ns=SAMPLE_PERIOD_NS, clock="follow"):
+                 breakage=None, period_ns=SAMPLE_PERIOD_NS, clock="follow",
+                 joint_count=JOINT_COUNT):
         if clock not in ("follow", "free-run"):
             raise ValueError(f"clock must be follow or free-run, not {clock!r}")
+        if not 1 <= joint_count <= MAX_JOINTS:
+            raise ValueError(f"joint_count must be in [1, {MAX_JOINTS}], not {joint_count!r}")
         self.ports = ports
         # The sample period T, ns, and the clocking (which decides whether
         # NO_DEADLINE disarms the watchdog).
@@ -519,9 +522,11 @@ class Bridge:
         if breakage == "no-hold":
             hold_periods = 0
         self.watchdog_periods = watchdog_periods
+        # The robot's joints: what the states carry and the commands must
+        # say (2, the five-bar's, unless a subclass has another robot).
         # --break three-joints: a plant of another robot, whose states say 3
         # joints and which refuses the five-bar's commands of 2.
-        self.joint_count = 3 if breakage == "three-joints" else JOINT_COUNT
+        self.joint_count = 3 if breakage == "three-joints" else joint_count
         # Wall time after the last applied command at which the watchdog
         # expires, and at which the hold stage ends, ns.
         self.watchdog_ns = watchdog_periods * period_ns
@@ -653,7 +658,7 @@ class Bridge:
 
     def validate(self, cmd, now_ns):
         """The contract's order: layout, staleness, step bound, joint count,
-        ENABLE, finiteness, limit (of the first JOINT_COUNT slots only)."""
+        ENABLE, finiteness, limit (of the first joint_count slots only)."""
         if cmd.magic != TORQUE_COMMAND_MAGIC or cmd.layout_version != LAYOUT_VERSION:
             return "rejected_version"
         if cmd.sequence <= self.reference:
@@ -671,7 +676,7 @@ class Bridge:
             return "rejected_joint_count"
         if not cmd.flags & COMMAND_ENABLE:
             return "disabled"
-        tau = (cmd.torque_nm[0], cmd.torque_nm[1])
+        tau = tuple(cmd.torque_nm[:self.joint_count])
         # --break apply-nan lets NaN through (and NaN is never over a limit).
         let_nan = self.breakage == "apply-nan"
         if not all(math.isfinite(t) or (let_nan and math.isnan(t)) for t in tau):
@@ -728,7 +733,7 @@ class Bridge:
             self.flags |= STATE_COMMAND_REJECTED
         if verdict == "applied":
             # A real plant applies cmd.torque_nm for one sample period here.
-            self.torque = (cmd.torque_nm[0], cmd.torque_nm[1])
+            self.torque = tuple(cmd.torque_nm[:self.joint_count])
             self.hold_torque = self.torque
             # Feeds, arms (unless NO_DEADLINE) and clears the watchdog.
             self.applied_once = True

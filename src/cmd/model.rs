@@ -1,23 +1,33 @@
 //! `nncomp model`: a URDF robot's model at a joint state, to debug a URDF
-//! and to compare with other libraries (docs/ROBOTS.md).
+//! and to compare with other libraries (docs/ROBOTS.md); with `--preset`,
+//! the robot of an experiment, and with `--start` the configuration its
+//! runs start from (what a foreign simulator needs to start where
+//! nncomp-plant does: docs/BRIDGE.md).
 
 use std::io::{BufRead, BufWriter, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
+use nncomp::experiment::Config;
+use nncomp::model::chain::ChainDescription;
+use nncomp::model::constrained_arm::{ConstrainedArm, ConstrainedArmError};
+use nncomp::model::spatial::Placement;
 use nncomp::model::urdf::{ModelQuantities, StateError, UrdfError, UrdfModel, UrdfOptions};
+use nncomp::settings::{RobotConfig, RobotModel};
+use nncomp_core::arm_setup::{with_arm, ArmVisitor};
+use nncomp_core::cli as files;
 
 #[derive(Args)]
 pub(crate) struct ModelArgs {
     /// The robot's URDF file (meshes are not read).
-    #[arg(long)]
-    urdf: PathBuf,
+    #[arg(long, required_unless_present = "preset")]
+    urdf: Option<PathBuf>,
     /// The link whose frame carries the tool point: the chain's end.
-    #[arg(long)]
-    tool_link: String,
+    #[arg(long, required_unless_present = "preset")]
+    tool_link: Option<String>,
     /// The fixed base: the chain's start and the frame of every result
     /// (default: the URDF's root link).
     #[arg(long)]
@@ -25,20 +35,32 @@ pub(crate) struct ModelArgs {
     /// The tool point in the tool link's frame, m: x,y,z (default: its origin).
     #[arg(long, value_parser = vector3, allow_hyphen_values = true)]
     tool_offset: Option<[f64; 3]>,
+    /// The robot of an experiment instead (`[robot] model = "urdf"`): its
+    /// URDF, base and tool links, tool offset and gravity.
+    #[arg(long, conflicts_with_all = ["urdf", "tool_link", "base_link", "tool_offset", "gravity"])]
+    preset: Option<String>,
+    /// A TOML file layered over --preset.
+    #[arg(long, requires = "preset")]
+    config: Option<PathBuf>,
+    /// Print where the experiment's runs start (the inverse kinematics
+    /// from `[robot] home_q_rad`, then `[plant] initial_gap_m` off the
+    /// surface) as one JSON object, instead of the model at --q.
+    #[arg(long, requires = "preset", conflicts_with_all = ["q", "dq", "states", "json"])]
+    start: bool,
     /// Joint positions, base to tool, rad (m for prismatic joints): a,b,...
     #[arg(
         long,
         value_delimiter = ',',
         allow_hyphen_values = true,
-        required_unless_present = "states"
+        required_unless_present_any = ["states", "start"]
     )]
     q: Vec<f64>,
     /// Joint velocities, rad/s or m/s: a,b,... (default: zeros).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     dq: Vec<f64>,
-    /// Gravity in the base frame, m/s^2: x,y,z.
-    #[arg(long, value_parser = vector3, allow_hyphen_values = true, default_value = "0,0,-9.81")]
-    gravity: [f64; 3],
+    /// Gravity in the base frame, m/s^2: x,y,z (default 0,0,-9.81).
+    #[arg(long, value_parser = vector3, allow_hyphen_values = true)]
+    gravity: Option<[f64; 3]>,
     /// Many states: a file (`-` for standard input) with one JSON object
     /// {"q": [...], "dq": [...]} per line; prints one JSON object per line.
     #[arg(long, conflicts_with_all = ["q", "dq", "json"])]
@@ -72,14 +94,16 @@ pub(crate) fn model(args: &ModelArgs) -> ExitCode {
 }
 
 fn run(args: &ModelArgs) -> Result<(), String> {
-    let options = UrdfOptions {
-        base_link: args.base_link.clone(),
-        tool_link: args.tool_link.clone(),
-        tool_offset_m: args.tool_offset.unwrap_or([0.0; 3]),
-        gravity_m_s2: args.gravity,
+    let model = match &args.preset {
+        Some(name) => {
+            let config = experiment_robot(name, args.config.as_deref())?;
+            if args.start {
+                return print_start(&config);
+            }
+            preset_model(&config.robot)?
+        }
+        None => file_model(args)?,
     };
-    let model = UrdfModel::from_file(&args.urdf, &options)
-        .map_err(|e| format!("{}: {e}", argument_of(&e, args)))?;
     if let Some(states) = &args.states {
         return many_states(&model, states);
     }
@@ -101,15 +125,116 @@ fn run(args: &ModelArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The model of `--urdf` and its options.
+fn file_model(args: &ModelArgs) -> Result<UrdfModel, String> {
+    let urdf = args.urdf.as_ref().expect("clap: --urdf unless --preset");
+    let options = UrdfOptions {
+        base_link: args.base_link.clone(),
+        tool_link: args
+            .tool_link
+            .clone()
+            .expect("clap: --tool-link unless --preset"),
+        tool_offset_m: args.tool_offset.unwrap_or([0.0; 3]),
+        gravity_m_s2: args.gravity.unwrap_or(DEFAULT_GRAVITY_M_S2),
+    };
+    UrdfModel::from_file(urdf, &options).map_err(|e| format!("{}: {e}", argument_of(&e, urdf)))
+}
+
+/// Gravity when none is given, base frame, m/s^2.
+const DEFAULT_GRAVITY_M_S2: [f64; 3] = [0.0, 0.0, -9.81];
+
+/// The experiment `name` (with `overlay`), validated, for its URDF robot.
+fn experiment_robot(name: &str, overlay: Option<&Path>) -> Result<Config, String> {
+    let config = Config::layered(name, overlay).map_err(|e| format!("--preset {name}: {e}"))?;
+    if config.robot.model != RobotModel::Urdf {
+        return Err(format!(
+            "--preset {name}: robot.model is not \"urdf\" (the five-bar has no URDF)"
+        ));
+    }
+    Ok(config)
+}
+
+/// The model of an experiment's `[robot]` (built-in or a file).
+fn preset_model(robot: &RobotConfig) -> Result<UrdfModel, String> {
+    let mut options = UrdfOptions::new(robot.tool_link.clone());
+    if !robot.base_link.is_empty() {
+        options = options.with_base_link(robot.base_link.clone());
+    }
+    options.tool_offset_m = robot.tool_offset_m;
+    options.gravity_m_s2 = robot.gravity_m_s2.unwrap_or(DEFAULT_GRAVITY_M_S2);
+    let model = match robot.urdf.strip_prefix(files::BUILTIN_ROBOT) {
+        Some(name) => UrdfModel::parse(
+            files::builtin_robot(name).expect("validated with the experiment"),
+            &options,
+        ),
+        None => UrdfModel::from_file(Path::new(&robot.urdf), &options),
+    };
+    model.map_err(|e| format!("robot.urdf {:?}: {e}", robot.urdf))
+}
+
+/// `--start`: the configuration nncomp-plant starts the experiment's arm
+/// at, as one JSON object.
+#[derive(Serialize)]
+struct Start {
+    /// The chain's movable joints, base to tool.
+    joints: Vec<String>,
+    /// `[robot] home_q_rad`, where the inverse kinematics starts from.
+    home_q_rad: Vec<f64>,
+    /// The start, rad (m): on the surface facing it as `[robot]
+    /// tool_orientation` says, then `[plant] initial_gap_m` off it.
+    start_q_rad: Vec<f64>,
+    /// The tool point at the start, base frame, m.
+    tool_position_m: [f64; 3],
+    /// The tool link's axes at the start (columns), base frame.
+    tool_rotation: [[f64; 3]; 3],
+}
+
+fn print_start(config: &Config) -> Result<(), String> {
+    /// The arm's home moved off the surface as `ArmSim::new` moves it.
+    struct StartOf(f64);
+    impl ArmVisitor for StartOf {
+        type Output = Result<(Vec<f64>, Placement), ConstrainedArmError>;
+        fn visit<const N: usize, const P: usize>(
+            self,
+            arm: ConstrainedArm<N, P>,
+            _description: &ChainDescription,
+        ) -> Self::Output {
+            let arm = arm.with_home_off_surface(self.0)?;
+            let q = arm.home();
+            Ok((q.iter().copied().collect(), arm.chain().tool_placement(&q)))
+        }
+    }
+    let (start, joints) = with_arm(
+        &config.robot,
+        &config.surface,
+        StartOf(config.plant.initial_gap_m),
+    )
+    .map_err(|e| e.to_string())?;
+    let (start_q_rad, tool) = start.map_err(|e| format!("plant.initial_gap_m: {e}"))?;
+    let r = tool.rotation;
+    let start = Start {
+        joints,
+        home_q_rad: config.robot.home_q_rad.clone(),
+        start_q_rad,
+        tool_position_m: tool.translation.into(),
+        tool_rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&start).map_err(|e| e.to_string())?
+    );
+    Ok(())
+}
+
 /// The command-line argument a load error is about.
-fn argument_of(e: &UrdfError, args: &ModelArgs) -> String {
+fn argument_of(e: &UrdfError, urdf: &Path) -> String {
     match e {
         UrdfError::UnknownLink { role, .. } if *role == "base_link" => "--base-link".to_owned(),
         UrdfError::UnknownLink { .. } => "--tool-link".to_owned(),
         UrdfError::NotBelowBase { .. } | UrdfError::NoSingleRoot { .. } => {
             "--tool-link/--base-link".to_owned()
         }
-        _ => format!("--urdf {}", args.urdf.display()),
+        _ => format!("--urdf {}", urdf.display()),
     }
 }
 
