@@ -733,6 +733,10 @@ def build(setup, options):
             setup.urdf, setup.tool_link, setup.base_link, setup.tool_offset_m,
             setup.gravity_m_s2, setup.point, setup.normal, setup.period_s, options.substeps,
             options.integrator, options.solref, options.solimp, options.tool_radius_m)
+        if arm.n != 6:
+            fail(f"robot.urdf: a chain of {arm.n} joints; this bridge runs spatial arms of 6 "
+                 "(the start of a planar arm, facing_surface's tool x axis, is not "
+                 "implemented here)")
         if len(setup.home_q_rad) != arm.n:
             fail(f"robot.home_q_rad has {len(setup.home_q_rad)} values; the chain has "
                  f"{arm.n} joints ({', '.join(arm.joint_names)})")
