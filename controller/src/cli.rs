@@ -18,7 +18,7 @@ use nncomp_core::rt::process::{self, RealtimeInForce};
 use nncomp_core::rt::signals;
 use nncomp_core::rt::stats::CycleTiming;
 use nncomp_core::settings::{robot_kinematics, ConfigError, RobotConfig, RobotModel, RunConfig};
-use nncomp_core::trajectory::SineTrajectory;
+use nncomp_core::trajectory::{ForceProfile, SineTrajectory};
 use nncomp_core::transport::ControllerPorts;
 use nncomp_core::wire;
 
@@ -26,6 +26,7 @@ use crate::build;
 use crate::controller_loop::{
     ControllerCounters, ControllerError, ControllerLoop, ControllerReport, ControllerSettings,
 };
+use crate::plausibility::{PenetrationLimit, Plausibility};
 use crate::report;
 use crate::settings::{ControllerConfig, Mode};
 use crate::tracking::Summary;
@@ -90,6 +91,22 @@ impl ControllerFile {
         robot_kinematics(&self.robot, &self.surface).expect("validated at load")
     }
 
+    /// The measurement checks of the run: `[controller]`'s bounds, and on a
+    /// compliant `[plant.contact]` (unless `controller.max_penetration_m`
+    /// is set) the penetration limit derived from its stiffness at the
+    /// largest commanded force (`crate::plausibility`). The controller reads
+    /// only these keys of the plant's section, which describe the wall
+    /// the experiment presses on, not the robot's dynamics.
+    pub fn plausibility(&self) -> Plausibility {
+        let mut p = self.controller.plausibility();
+        if p.penetration.is_none() {
+            p.penetration = compliant_wall(&self.plant).map(|(stiffness, exponent)| {
+                PenetrationLimit::derived(stiffness, exponent, largest_force_n(&self.trajectory))
+            });
+        }
+        p
+    }
+
     /// Preset `name` with `overlay` on top and the command line's overrides
     /// (`--duration`, `--no-nn`), the controller's sections validated
     /// together with the error window start `window_from_s`.
@@ -125,6 +142,40 @@ impl ControllerFile {
         file.run.check_window(window_from_s)?;
         Ok(file)
     }
+}
+
+/// `(stiffness_n_per_m, exponent)` of a compliant `[plant.contact]`, with
+/// the plant's documented defaults for missing keys (1e5 N/m, exponent 1;
+/// Kelvin-Voigt is linear); `None` for the rigid wall (the default model).
+fn compliant_wall(plant: &toml::Table) -> Option<(f64, f64)> {
+    let contact = plant.get("contact")?.as_table()?;
+    if contact.get("model").and_then(toml::Value::as_str) != Some("compliant") {
+        return None;
+    }
+    let number = |key: &str, default: f64| {
+        contact.get(key).map_or(default, |v| {
+            v.as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .unwrap_or(default)
+        })
+    };
+    let linear = contact.get("damping").and_then(toml::Value::as_str) == Some("kelvin-voigt");
+    let exponent = if linear { 1.0 } else { number("exponent", 1.0) };
+    Some((number("stiffness_n_per_m", 1e5), exponent))
+}
+
+/// The largest force the trajectory commands, N: `force_n`, a sine's crest,
+/// the largest step.
+fn largest_force_n(t: &SineTrajectory) -> f64 {
+    let mut f = t.force_n;
+    match t.force_profile {
+        ForceProfile::Sine => f += t.force_amplitude_n.abs(),
+        ForceProfile::Steps => {
+            f = t.force_steps.iter().fold(f, |m, s| m.max(s[1]));
+        }
+        ForceProfile::Constant | ForceProfile::Ramp => {}
+    }
+    f
 }
 
 /// `nncomp-controller` with the process's arguments.
@@ -265,13 +316,14 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         Ok(p) => p,
         Err(e) => return fail(1, WHO, &e.to_string()),
     };
-    let settings = ControllerSettings::from_config(
+    let mut settings = ControllerSettings::from_config(
         &config.controller,
         &config.run,
         mode,
         args.from,
         args.csv.is_some(),
     );
+    settings.plausibility = config.plausibility();
     let realtime = process::apply(&config.controller.realtime);
     tracing::info!(instance = %args.common.instance, mode = ?mode, cycles = settings.cycles, "controller running");
     let preset = &args.common.preset;

@@ -353,10 +353,11 @@ where
         self.started = false;
     }
 
-    /// `max |Phi(q)|`: how far `q` is off the constraint, m (the exact
-    /// kinematics, eqs. 2-3).
-    pub fn constraint_error_m(&self, q: &SVector<f64, N>) -> f64 {
-        self.kinematics.constraint(q).amax()
+    /// `Phi(q)`, m, signed (negative into the wall; the exact kinematics,
+    /// eqs. 2-3): of several constraints the one farthest off.
+    pub fn constraint_m(&self, q: &SVector<f64, N>) -> f64 {
+        let phi = self.kinematics.constraint(q);
+        phi[phi.iamax()]
     }
 
     /// Whether the law runs with the NN compensator.

@@ -60,9 +60,9 @@ pub trait CycleLaw: Clone {
     /// and of the commands it sends.
     const JOINTS: u32;
 
-    /// The state's measurement's distance from the constraint, m (the
-    /// plausibility check's), at its angles.
-    fn constraint_error_m(&self, state: &JointState) -> f64;
+    /// The constraint `Phi` at the state's angles, m, signed: negative
+    /// into the wall (the plausibility check's).
+    fn constraint_m(&self, state: &JointState) -> f64;
 
     /// The law on `state` against the desired values at `desired_at_s`
     /// (the state's time; the warm-up looks a sample ahead): the torque
@@ -166,9 +166,9 @@ where
         N as u32
     };
 
-    fn constraint_error_m(&self, state: &JointState) -> f64 {
+    fn constraint_m(&self, state: &JointState) -> f64 {
         let q = SVector::<f64, N>::from(first::<N>(&state.q_rad));
-        self.law.constraint_error_m(&q)
+        self.law.constraint_m(&q)
     }
 
     fn step(&mut self, state: &JointState, desired_at_s: f64) -> Result<Record, ControlFault> {

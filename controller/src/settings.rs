@@ -14,7 +14,7 @@ use nncomp_core::settings::{
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{ForceFeedthrough, NnInput, NnWiring, MAX_TAPS};
 use crate::phases::{OnContactLoss, PhaseSettings};
-use crate::plausibility::Plausibility;
+use crate::plausibility::{PenetrationLimit, Plausibility};
 
 /// What the controller does when the plant is lost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -113,6 +113,13 @@ pub struct ControllerConfig {
     /// used, m (`|Phi(q)|`). Default 0.001; 0 turns the check off (a bridge
     /// without a wall, such as the mock). Range [0, 1].
     pub max_constraint_error_m: f64,
+    /// Deepest a state may be into a wall that is entered (a compliant or
+    /// a third-party wall), m; 0 (default): derived from `[plant.contact]`
+    /// when it is compliant (`crate::plausibility::PenetrationLimit::derived`),
+    /// else `max_constraint_error_m` on both sides (the rigid wall). Set it
+    /// for a plant whose wall `[plant.contact]` does not describe (the
+    /// MuJoCo bridge's contact, docs/REALISM.md). Range [0, 1].
+    pub max_penetration_m: f64,
     /// A state with a joint faster than this is not used, rad/s. Default 20
     /// (the paper's motion stays below 2); 0 turns the check off. Range >= 0.
     pub max_joint_velocity_rad_s: f64,
@@ -271,6 +278,7 @@ impl Default for ControllerConfig {
             max_position_error_m: 0.5,
             min_jacobian_det: 0.02,
             max_constraint_error_m: 0.001,
+            max_penetration_m: 0.0,
             max_joint_velocity_rad_s: 20.0,
             implausible_states_to_fault: 50,
             torque_rate_limit_nm_per_s: 0.0,
@@ -377,11 +385,15 @@ impl NnConfig {
 }
 
 impl ControllerConfig {
-    /// The bounds of the measurement checks.
+    /// The bounds of the measurement checks on a rigid wall, or with
+    /// `max_penetration_m` set; a compliant wall's derived limit is added
+    /// by the file that knows the wall (`crate::cli::ControllerFile`).
     pub fn plausibility(&self) -> Plausibility {
         Plausibility {
             max_constraint_error_m: self.max_constraint_error_m,
             max_joint_velocity_rad_s: self.max_joint_velocity_rad_s,
+            penetration: (self.max_penetration_m > 0.0)
+                .then(|| PenetrationLimit::configured(self.max_penetration_m)),
         }
     }
 
@@ -406,6 +418,12 @@ impl ControllerConfig {
             "controller.max_constraint_error_m",
             c.max_constraint_error_m,
             (0.0..=1.0).contains(&c.max_constraint_error_m),
+            "must be in [0, 1]",
+        )?;
+        check(
+            "controller.max_penetration_m",
+            c.max_penetration_m,
+            (0.0..=1.0).contains(&c.max_penetration_m),
             "must be in [0, 1]",
         )?;
         check(

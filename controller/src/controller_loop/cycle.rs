@@ -153,7 +153,7 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
             self.counters.plant_bridge_faults += 1;
         }
         if let Some(why) = self.settings.plausibility.check(
-            self.law.constraint_error_m(state),
+            self.law.constraint_m(state),
             &state.dq_rad_s[..L::JOINTS as usize],
             state.time_s,
             self.last_used_time_s,
