@@ -176,6 +176,24 @@ pub fn write_csv_row(w: &mut impl Write, s: &Sample) -> io::Result<()> {
     )
 }
 
+/// One CSV row of `fields` numbers, the last a phase code: the numbers and
+/// the code, or why not.
+fn csv_row(line: &str, fields: usize) -> Result<(Vec<f64>, u32), String> {
+    let v: Vec<f64> = line
+        .split(',')
+        .map(|f| f.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    if v.len() != fields {
+        return Err(format!("expected {fields} fields, found {}", v.len()));
+    }
+    let phase = v[fields - 1];
+    if !(phase >= 0.0 && phase <= f64::from(u32::MAX) && phase.fract() == 0.0) {
+        return Err(format!("phase {phase} is not a phase code"));
+    }
+    Ok((v, phase as u32))
+}
+
 /// Reads a CSV written by [`write_csv`] (or by `nncomp record`).
 pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
     let text = std::fs::read_to_string(path)?;
@@ -195,21 +213,7 @@ pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
         if line.trim().is_empty() {
             continue;
         }
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|f| f.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| bad(i + 1, &e.to_string()))?;
-        if v.len() != 13 {
-            return Err(bad(
-                i + 1,
-                &format!("expected 13 fields, found {}", v.len()),
-            ));
-        }
-        let phase = v[12];
-        if !(phase >= 0.0 && phase <= f64::from(u32::MAX) && phase.fract() == 0.0) {
-            return Err(bad(i + 1, &format!("phase {phase} is not a phase code")));
-        }
+        let (v, phase) = csv_row(line, 13).map_err(|why| bad(i + 1, &why))?;
         out.push(Sample {
             t: v[0],
             r_p: v[1],
@@ -223,7 +227,7 @@ pub fn read_csv(path: &Path) -> io::Result<Vec<Sample>> {
             v2: v[9],
             u1: v[10],
             u2: v[11],
-            phase: phase as u32,
+            phase,
         });
     }
     Ok(out)
@@ -337,21 +341,7 @@ pub fn read_records_csv(path: &Path) -> io::Result<Vec<Record>> {
         if line.trim().is_empty() {
             continue;
         }
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|f| f.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| bad(i + 1, &e.to_string()))?;
-        if v.len() != fields {
-            return Err(bad(
-                i + 1,
-                &format!("expected {fields} fields, found {}", v.len()),
-            ));
-        }
-        let phase = v[fields - 1];
-        if !(phase >= 0.0 && phase <= f64::from(u32::MAX) && phase.fract() == 0.0) {
-            return Err(bad(i + 1, &format!("phase {phase} is not a phase code")));
-        }
+        let (v, phase) = csv_row(line, fields).map_err(|why| bad(i + 1, &why))?;
         let mut r = Record {
             t: v[0],
             joints,
@@ -375,7 +365,7 @@ pub fn read_records_csv(path: &Path) -> io::Result<Vec<Record>> {
         take(&mut r.s, p);
         take(&mut r.v, n);
         take(&mut r.u, n);
-        r.phase = phase as u32;
+        r.phase = phase;
         out.push(r);
     }
     Ok(out)
