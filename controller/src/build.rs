@@ -13,7 +13,7 @@ use nncomp_core::trajectory::{PathShape, SineTrajectory};
 use crate::compensator::{Compensator, CompensatorSpec, RobustUpdate};
 use crate::control_law::{ControlLaw, Gains, Guards};
 use crate::cycle_law::{ArmCycle, FiveBarCycle, Steered};
-use crate::filters::{low_pass_gain, LowPass, RateLimit, Shaping};
+use crate::filters::{low_pass_gain, LowPass, Rate, RateLimit, Shaping};
 use crate::settings::ControllerConfig;
 
 /// The paper's controller: nominal five-bar dynamics, exact kinematics.
@@ -117,6 +117,7 @@ where
             k_d: c.k_d,
             k_f: c.k_f,
             k_n: c.k_n,
+            k_fd: c.k_fd,
             force_feedthrough: c.force_feedthrough,
         },
         run.sample_period_s,
@@ -146,5 +147,62 @@ pub fn shaping<const N: usize, const M: usize>(
         velocity: low_pass_gain(c.filters.velocity_cutoff_hz, t).map(LowPass::new),
         rate: (c.torque_rate_limit_nm_per_s > 0.0)
             .then(|| RateLimit::new(c.torque_rate_limit_nm_per_s, t)),
+        force_rate: (c.k_fd > 0.0).then(|| Rate::new(t)),
+        normal_velocity: low_pass_gain(c.filters.normal_velocity_cutoff_hz, t).map(LowPass::new),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Vector1, Vector2};
+    use nncomp_core::model::ConstraintKinematics;
+    use nncomp_core::trajectory::Desired;
+
+    use super::*;
+    use crate::control_law::Measurement;
+
+    /// The normal damping from the force's rate (`controller.k_fd`): with
+    /// the force rising at 1000 N/s and everything else equal, the torque
+    /// differs from the law without it by `+J^T k_fd lambda'`, which pushes
+    /// the tool out of the wall (along +x, the paper wall's normal).
+    #[test]
+    fn a_rising_force_pushes_back_by_j_transpose_k_fd_times_its_rate() {
+        let run = RunConfig::default();
+        let robot = FiveBarKinematics::PAPER;
+        let mut c = ControllerConfig::default();
+        c.nn.enabled = false;
+        let without = control_law(&c, &robot, &run);
+        c.k_fd = 0.003;
+        let with = control_law(&c, &robot, &run);
+        let q = Vector2::new(1.7174, 3.0663);
+        let desired = Desired {
+            r_pd: Vector1::new(0.35),
+            dr_pd: Vector1::zeros(),
+            ddr_pd: Vector1::zeros(),
+            lambda_d: Vector1::new(10.0),
+        };
+        let mut laws = [without, with];
+        let mut torques = [Vector2::zeros(); 2];
+        for (law, torque) in laws.iter_mut().zip(torques.iter_mut()) {
+            for (k, lambda) in [10.0, 11.0].into_iter().enumerate() {
+                let meas = Measurement {
+                    t_s: k as f64 * run.sample_period_s,
+                    q,
+                    dq: Vector2::zeros(),
+                    lambda: Vector1::new(lambda),
+                };
+                *torque = law.update(&meas, &desired).expect("a sample").u;
+            }
+        }
+        let j = robot.constraint_jacobian(&q);
+        let expected = j.transpose() * Vector1::new(0.003 * 1.0 / run.sample_period_s);
+        let difference = torques[1] - torques[0];
+        assert!(
+            (difference - expected).norm() < 1e-12,
+            "{difference} against {expected}"
+        );
+        // J J^T k_fd lambda' > 0: the extra torque works along +n, out of
+        // the wall.
+        assert!((j * difference)[0] > 0.0);
     }
 }

@@ -37,8 +37,18 @@ pub struct Gains {
     /// Damping along the wall normal `K_N` in N s/m, the term
     /// `-J^T K_N r_f'` (not in the paper, 0 = off): on a rigid wall
     /// `r_f' = J q' = 0`, but against a compliant wall the law leaves the
-    /// normal direction to the wall's own damping.
+    /// normal direction to the wall's own damping. `r_f'` is taken from the
+    /// filtered velocity, low-passed once more by
+    /// `controller.filters.normal_velocity_cutoff_hz` where set.
     pub k_n: f64,
+    /// Damping along the wall normal taken from the force, `K_FD` in s:
+    /// the term `+J^T K_FD lambda_f'` with `lambda_f` the low-passed force
+    /// differenced over one sample (not in the paper, 0 = off). On a wall
+    /// of stiffness `k` it is a normal damping of `K_FD k` N s/m, so it
+    /// grows with the wall's stiffness; the force sensor resolves the
+    /// normal motion on a stiff wall far finer than the encoders do
+    /// (docs/REALISM.md, "The robust presets on other contacts").
+    pub k_fd: f64,
     /// Whether the measured force error feeds the reference acceleration
     /// `r_pr''` (eq. 26 differentiated, the paper) or is left out of it
     /// (docs/ROBUSTNESS.md: it closes a one-sample loop through the wall).
@@ -230,6 +240,11 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     hold_integral: bool,
     /// Contact phases (`None`: the paper's law from the first sample).
     phases: Option<Phases<N, M>>,
+    /// This sample's rate of the filtered force, N/s (zero without `k_fd`).
+    force_rate: SVector<f64, M>,
+    /// This sample's normal velocity `J q'` for `k_n`, m/s, filtered as
+    /// `controller.filters.normal_velocity_cutoff_hz` says.
+    normal_velocity: SVector<f64, M>,
 }
 
 impl<D, K, const N: usize, const M: usize, const P: usize> ControlLaw<D, K, N, M, P>
@@ -265,6 +280,8 @@ where
             shaping: Shaping::NONE,
             hold_integral: false,
             phases: None,
+            force_rate: SVector::zeros(),
+            normal_velocity: SVector::zeros(),
         }
     }
 
@@ -423,6 +440,9 @@ where
             if let Some(f) = self.shaping.velocity.as_mut() {
                 m.dq = f.apply(&m.dq);
             }
+            if let Some(r) = self.shaping.force_rate.as_mut() {
+                self.force_rate = r.apply(&m.lambda);
+            }
             filtered = m;
             &filtered
         } else {
@@ -446,6 +466,13 @@ where
         }
         let frame = TaskFrame::<N, M, P>::new(&self.kinematics, &meas.q, &meas.dq)?;
 
+        // The normal velocity of the damping `k_n`, low-passed once more if
+        // asked, every sample so that the law starts on a settled filter.
+        let dr_f = frame.j * meas.dq;
+        self.normal_velocity = match self.shaping.normal_velocity.as_mut() {
+            Some(f) => f.apply(&dr_f),
+            None => dr_f,
+        };
         let det = frame.det_jq;
         if det.abs() < self.guards.min_jacobian_det {
             return Err(ControlFault::NearSingular {
@@ -636,7 +663,12 @@ where
             - q_e2t * s * self.gains.k_d;
         if self.gains.k_n != 0.0 {
             // Not in the paper: damping along the wall normal (`Gains::k_n`).
-            u -= frame.j.transpose() * (frame.j * meas.dq) * self.gains.k_n;
+            u -= frame.j.transpose() * self.normal_velocity * self.gains.k_n;
+        }
+        if self.gains.k_fd != 0.0 {
+            // Not in the paper: normal damping from the rate of the filtered
+            // force (`Gains::k_fd`); pressing harder pushes back.
+            u += frame.j.transpose() * self.force_rate * self.gains.k_fd;
         }
 
         let mut history = self.history;

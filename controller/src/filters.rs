@@ -88,6 +88,40 @@ impl<const N: usize> RateLimit<N> {
     }
 }
 
+/// The rate of change of a signal, differenced over one sample:
+/// `r_k = (x_k - x_k-1) / T`; the first sample gives 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rate<const K: usize> {
+    period_s: f64,
+    last: Option<SVector<f64, K>>,
+}
+
+impl<const K: usize> Rate<K> {
+    /// Differences every `period_s`.
+    pub fn new(period_s: f64) -> Self {
+        Self {
+            period_s,
+            last: None,
+        }
+    }
+
+    /// The rate at this sample of `x`, per second. Real-time safe.
+    #[inline]
+    pub fn apply(&mut self, x: &SVector<f64, K>) -> SVector<f64, K> {
+        let rate = match self.last {
+            Some(last) => (x - last) / self.period_s,
+            None => SVector::zeros(),
+        };
+        self.last = Some(*x);
+        rate
+    }
+
+    /// Forgets the last sample (the next rate is 0).
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+}
+
 /// The measurement filters and the torque-rate limit of one law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Shaping<const N: usize, const M: usize> {
@@ -97,6 +131,12 @@ pub struct Shaping<const N: usize, const M: usize> {
     pub velocity: Option<LowPass<N>>,
     /// Torque-rate limit.
     pub rate: Option<RateLimit<N>>,
+    /// Rate of the contact force after its low-pass, for the normal
+    /// damping taken from the force (`controller.k_fd`).
+    pub force_rate: Option<Rate<M>>,
+    /// Low-pass of the normal velocity `J q'` (after the velocity's own)
+    /// for the normal damping `k_n`.
+    pub normal_velocity: Option<LowPass<M>>,
 }
 
 impl<const N: usize, const M: usize> Shaping<N, M> {
@@ -105,11 +145,17 @@ impl<const N: usize, const M: usize> Shaping<N, M> {
         force: None,
         velocity: None,
         rate: None,
+        force_rate: None,
+        normal_velocity: None,
     };
 
     /// Whether anything is on.
     pub fn is_on(&self) -> bool {
-        self.force.is_some() || self.velocity.is_some() || self.rate.is_some()
+        self.force.is_some()
+            || self.velocity.is_some()
+            || self.rate.is_some()
+            || self.force_rate.is_some()
+            || self.normal_velocity.is_some()
     }
 
     /// Forgets every filter's and the limit's past.
@@ -122,6 +168,12 @@ impl<const N: usize, const M: usize> Shaping<N, M> {
         }
         if let Some(r) = self.rate.as_mut() {
             r.reset();
+        }
+        if let Some(r) = self.force_rate.as_mut() {
+            r.reset();
+        }
+        if let Some(f) = self.normal_velocity.as_mut() {
+            f.reset();
         }
     }
 }
@@ -165,5 +217,17 @@ mod tests {
         let (u2, held) = r.apply(&Vector2::new(6.5, -5.5));
         assert!(!held);
         assert_eq!(u2, Vector2::new(6.5, -5.5));
+    }
+
+    #[test]
+    fn the_rate_is_the_last_step_over_the_period_and_starts_at_zero() {
+        let mut r = Rate::<1>::new(0.001);
+        assert_eq!(r.apply(&Vector1::new(10.0))[0], 0.0, "no past yet");
+        let first = r.apply(&Vector1::new(10.5))[0];
+        assert!((first - 500.0).abs() < 1e-9, "{first}");
+        let second = r.apply(&Vector1::new(10.25))[0];
+        assert!((second + 250.0).abs() < 1e-9, "{second}");
+        r.reset();
+        assert_eq!(r.apply(&Vector1::new(3.0))[0], 0.0, "forgotten");
     }
 }

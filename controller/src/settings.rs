@@ -72,6 +72,11 @@ pub struct ControllerConfig {
     /// not in the paper, for a compliant wall (docs/REALISM.md). Default 0
     /// (off, the paper's law). Range >= 0.
     pub k_n: f64,
+    /// Damping along the wall normal from the force's rate, `K_FD` in s:
+    /// the term `+J^T K_FD lambda_f'`, not in the paper; on a wall of
+    /// stiffness `k` it damps like `k_n = K_FD k` (docs/REALISM.md).
+    /// Default 0 (off). Range [0, 0.1].
+    pub k_fd: f64,
     /// `measured` (the paper, default): the force error feeds `r_pr''`;
     /// `none`: it is left out of it (docs/ROBUSTNESS.md).
     pub force_feedthrough: ForceFeedthrough,
@@ -148,6 +153,9 @@ pub struct FilterConfig {
     /// Cutoff of the joint-velocity low-pass, Hz; 0 = off (default).
     /// Range [0, 1/(2T)).
     pub velocity_cutoff_hz: f64,
+    /// Cutoff of a second low-pass of the normal velocity `J q'`, for the
+    /// normal damping `k_n` only, Hz; 0 = off (default). Range [0, 1/(2T)).
+    pub normal_velocity_cutoff_hz: f64,
 }
 
 /// `[controller.contact]`: approach, bumpless transfer and loss of contact
@@ -265,6 +273,7 @@ impl Default for ControllerConfig {
             k_d: 1.0,
             k_f: 0.0,
             k_n: 0.0,
+            k_fd: 0.0,
             force_feedthrough: ForceFeedthrough::Measured,
             nominal: FiveBarDynamics::NOMINAL_CASE1,
             nn: NnConfig::default(),
@@ -442,6 +451,10 @@ impl ControllerConfig {
                 "controller.filters.velocity_cutoff_hz",
                 c.filters.velocity_cutoff_hz,
             ),
+            (
+                "controller.filters.normal_velocity_cutoff_hz",
+                c.filters.normal_velocity_cutoff_hz,
+            ),
         ] {
             check(
                 key,
@@ -523,6 +536,12 @@ impl ControllerConfig {
             c.k_n,
             c.k_n >= 0.0 && c.k_n.is_finite(),
             "must be >= 0",
+        )?;
+        check(
+            "controller.k_fd",
+            c.k_fd,
+            (0.0..=0.1).contains(&c.k_fd),
+            "must be in [0, 0.1] s",
         )?;
         c.contact.validate()?;
         validate_dynamics(&c.nominal, &NOMINAL_KEYS)?;
