@@ -167,7 +167,24 @@ fn arguments() -> Result<(String, Clocking), String> {
     Ok((instance, clocking))
 }
 
+/// The runtime reports through `tracing`: pairing with a controller, the
+/// watchdog's trips and clearing, refused commands (over the limit, not
+/// finite, of another joint count, stale from an unpaired sender) and
+/// commands of foreign publishers, each rate-limited. Without a subscriber
+/// these events go nowhere: set one up first. `RUST_LOG` chooses the
+/// level (default `info`); `tracing-subscriber` with its `env-filter`
+/// feature is the only extra dependency.
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
 fn main() -> ExitCode {
+    init_logging();
     let (instance, clocking) = match arguments() {
         Ok(a) => a,
         Err(e) => {
@@ -213,9 +230,28 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    // mlockall, SCHED_FIFO and CPU affinity for the loop's thread; refusals
-    // are listed, not fatal (see deploy/PREPARING.md).
-    let realtime = process::apply(&RealtimeConfig::default());
+    // The real-time set-up of the loop's thread (deploy/PREPARING.md).
+    // Each field is a request; what the system refuses is logged and
+    // listed, not fatal. The values are a hardware bridge's usual ones
+    // (the template as shipped leaves them off, so that it runs anywhere):
+    let realtime = process::apply(&RealtimeConfig {
+        // Lock every page in memory: no page fault in the loop. Typical: true.
+        mlockall: false,
+        // SCHED_FIFO priority 1-99 (0: SCHED_OTHER, which a shared machine
+        // preempts for milliseconds). Typical: 80, above the controller's
+        // if both share a CPU; needs root or LimitRTPRIO.
+        fifo_priority: 0,
+        // CPUs the loop may run on: one of its own, away from the
+        // controller's (isolcpus, deploy/PREPARING.md). Typical: vec![2].
+        cpu_affinity: Vec::new(),
+        // Hold /dev/cpu_dma_latency at 0 (no deep C-states: faster
+        // wake-ups, at the cost of an idle CPU that polls). Typical: true
+        // on hardware with a 1 ms bus cycle.
+        cpu_dma_latency_zero: false,
+        // Sleep to this many us before each deadline and spin the rest;
+        // 0 sleeps straight to it. Typical: 0 to 50.
+        spin_margin_us: 0,
+    });
     if !realtime.refused.is_empty() {
         eprintln!("bridge_template: refused: {:?}", realtime.refused);
     }
@@ -226,7 +262,7 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    eprintln!("bridge_template: ready on instance {instance} ({clocking:?})");
+    tracing::info!(%instance, ?clocking, "bridge_template: ready");
     let result = runtime.run(&stop);
     let c = runtime.counters();
     eprintln!(

@@ -129,6 +129,21 @@ fn conform_passes_against_the_bridge_template_as_the_bridge_guide_runs_it() {
     assert_eq!(report["clocking"], "free-run", "{report}");
     bridge.signal(libc::SIGTERM);
     bridge.wait_for_code(0);
+    // Issue 22, item 4: the template sets up a `tracing` subscriber, so
+    // the runtime's events reach the bridge author: the pairing, the
+    // refusals of conform's bad commands, the watchdog's trips.
+    let log = bridge.stderr();
+    for event in [
+        "paired with a controller",
+        "refused a command over the torque limit or not finite",
+        "no command within the watchdog time",
+        "ignored commands from a publisher other than the paired controller",
+    ] {
+        assert!(
+            log.contains(event),
+            "the template's log lacks {event:?}:\n{log}"
+        );
+    }
 }
 
 /// Also: the last command the bridge received is the checker's final

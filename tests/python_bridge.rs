@@ -40,13 +40,15 @@ fn bridge(scratch: &Scratch, instance: &str, extra: &[&str]) -> Proc {
     Proc::start(scratch, "python_bridge", &mut command)
 }
 
-/// Starts a 0.2 s lockstep controller on `instance`.
-fn controller(scratch: &Scratch, instance: &str) -> Proc {
+/// Starts a 0.2 s lockstep controller on `instance`, with `extra`
+/// arguments.
+fn controller(scratch: &Scratch, instance: &str, extra: &[&str]) -> Proc {
     let mut command = Command::new(CONTROLLER);
     command
         .args(["--instance", instance])
         .args(["--lockstep", "--duration", "0.2", "--json"])
         .args(["--preset", "tuned-case1"])
+        .args(extra)
         .env("RUST_LOG", "warn");
     Proc::start(scratch, "nncomp-controller", &mut command)
 }
@@ -60,10 +62,21 @@ fn run_controller_against_bridge(
     instance: &str,
     bridge_args: &[&str],
 ) -> (Proc, Value) {
+    run_controller_with(scratch, instance, bridge_args, &[])
+}
+
+/// [`run_controller_against_bridge`] with `controller_args` for the
+/// controller.
+fn run_controller_with(
+    scratch: &Scratch,
+    instance: &str,
+    bridge_args: &[&str],
+    controller_args: &[&str],
+) -> (Proc, Value) {
     let mut bridge = bridge(scratch, instance, bridge_args);
     bridge.wait_for_log("that it is ready", |l| l.contains("python_bridge: ready"));
 
-    let mut ctl = controller(scratch, instance);
+    let mut ctl = controller(scratch, instance, controller_args);
     ctl.wait_for_code(0);
     let summary = ctl.json();
     assert_eq!(
@@ -124,9 +137,10 @@ fn python_bridge_answers_every_lockstep_command() {
 /// the state's `last_command_sequence`, with COMMAND_REJECTED set), so a
 /// lockstep controller goes on instead of losing the plant. With the joints
 /// frozen, the controller's torque passes 50 N m after about 120 commands;
-/// from then on the bridge refuses them. The controller counts every refusal
-/// whose answer it read: all but possibly the last command's, whose answer
-/// comes after its last cycle.
+/// a controller told of a limit of 1000 N m (and to stand any number of
+/// refusals) sends them, and the bridge refuses them. The controller
+/// counts every refusal whose answer it read: all but possibly the last
+/// command's, whose answer comes after its last cycle.
 #[test]
 fn python_bridge_answers_refused_commands() {
     let test = "python_bridge_answers_refused_commands";
@@ -135,10 +149,15 @@ fn python_bridge_answers_refused_commands() {
     }
     let id = instance("limit");
     let scratch = Scratch::new(&id);
-    let (mut bridge, summary) = run_controller_against_bridge(
+    let config = scratch.write(
+        "high_limit.toml",
+        "[controller]\ntorque_limit_nm = 1000.0\nrefusals_to_fault = 100000\n",
+    );
+    let (mut bridge, summary) = run_controller_with(
         &scratch,
         &id,
         &["--commands", "200", "--torque-limit", "50"],
+        &["--config", &config],
     );
     bridge.wait_for_code(0);
     let counts = bridge.json();
@@ -153,6 +172,33 @@ fn python_bridge_answers_refused_commands() {
         "controller counted {seen} refusals, the bridge made {refused}; summary {summary}"
     );
     assert_consecutive(&counts, CYCLES);
+}
+
+/// Issue 22, item 3: the controller knows the plant's torque limit
+/// (`controller.torque_limit_nm`, 50 N m by default, the bridge's here)
+/// and keeps to it. Against the frozen joints whose wind-up used to pass
+/// 50 N m after about 120 commands (the test above), every command is
+/// applied: the law clips at the limit and, with anti-windup, neither its
+/// force integral nor the NN winds up.
+#[test]
+fn python_bridge_applies_every_command_of_a_controller_that_knows_its_limit() {
+    let test = "python_bridge_applies_every_command_of_a_controller_that_knows_its_limit";
+    if !python_ready(test) {
+        return;
+    }
+    let id = instance("knows");
+    let scratch = Scratch::new(&id);
+    let (mut bridge, summary) = run_controller_against_bridge(
+        &scratch,
+        &id,
+        &["--commands", "200", "--torque-limit", "50"],
+    );
+    bridge.wait_for_code(0);
+    let counts = bridge.json();
+    assert_eq!(u64_of(&counts, "commands_received"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_applied"), CYCLES, "{counts}");
+    assert_eq!(u64_of(&counts, "commands_rejected_limit"), 0, "{counts}");
+    assert_eq!(u64_of(&summary, "commands_refused"), 0, "summary {summary}");
 }
 
 /// Without a command limit the bridge also receives the controller's final

@@ -127,7 +127,8 @@ where
         max_position_error_m: c.max_position_error_m,
         min_jacobian_det: c.min_jacobian_det,
     })
-    .with_shaping(shaping(c, run));
+    .with_shaping(shaping(c, run))
+    .with_torque_limit(c.torque_limit_nm);
     match c.contact.settings(run.sample_period_s) {
         Some(phases) => law.with_phases(phases),
         None => law,

@@ -230,6 +230,12 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     hold_integral: bool,
     /// Contact phases (`None`: the paper's law from the first sample).
     phases: Option<Phases<N, M>>,
+    /// The largest `|u_i|` commanded, N m (`controller.torque_limit_nm`,
+    /// the plant's limit as the controller knows it; infinite: none).
+    torque_limit_nm: f64,
+    /// Samples whose torque the limit clipped (anti-windup held the force
+    /// integral and the NN's learning on each).
+    saturated_samples: u64,
 }
 
 impl<D, K, const N: usize, const M: usize, const P: usize> ControlLaw<D, K, N, M, P>
@@ -265,7 +271,30 @@ where
             shaping: Shaping::NONE,
             hold_integral: false,
             phases: None,
+            torque_limit_nm: f64::INFINITY,
+            saturated_samples: 0,
         }
+    }
+
+    /// The same law with its torque kept within `limit_nm` on every joint
+    /// (`controller.torque_limit_nm`): a torque over it is clipped to it,
+    /// and on a clipped sample the force integral (eq. 25) and the NN's
+    /// weights (eqs. 38-41) are not updated (anti-windup by conditional
+    /// integration). A law whose torque stays within the limit computes
+    /// what it computed without one, to the bit.
+    pub fn with_torque_limit(mut self, limit_nm: f64) -> Self {
+        self.torque_limit_nm = limit_nm;
+        self
+    }
+
+    /// The torque limit, N m (infinite: none).
+    pub fn torque_limit_nm(&self) -> f64 {
+        self.torque_limit_nm
+    }
+
+    /// Samples whose torque the limit clipped so far.
+    pub fn saturated_samples(&self) -> u64 {
+        self.saturated_samples
     }
 
     /// The same law behind the contact phases (`crate::phases`): approach,
@@ -481,6 +510,10 @@ where
                     out.phase = p.phase();
                 }
                 out.u = self.limit_rate(&out.u);
+                // The rate limit and the transfer's blend stay between
+                // torques within the limit; clip once more, so that no
+                // command ever leaves the limit.
+                clip(&mut out.u, self.torque_limit_nm);
                 Ok(out)
             }
             Decision::Approach => self.approach(meas, desired, &frame, e_p),
@@ -569,6 +602,10 @@ where
         if u.iter().any(|x| !x.is_finite()) {
             return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
         }
+        let mut u = u;
+        if clip(&mut u, self.torque_limit_nm) {
+            self.saturated_samples += 1;
+        }
         let u = self.limit_rate(&u);
         if let Some(p) = self.phases.as_mut() {
             p.note_approach_torque(&u);
@@ -643,20 +680,29 @@ where
         history.rotate_right(1);
         history[0] = r_pr;
         let mut v = SVector::<f64, N>::zeros();
-        if let Some(nn) = self.nn.as_mut() {
-            let x = features(&self.wiring, &history, &frame.r_p, &dr_pr, &ddr_pr);
+        let x = features(&self.wiring, &history, &frame.r_p, &dr_pr, &ddr_pr);
+        if let Some(nn) = self.nn.as_ref() {
             v = nn.output(&x);
             if self.wiring.project_output {
                 v = frame.motion_projector() * v;
             }
-            nn.learn(&x, &(q_e2t * s));
         }
         u += v;
         if u.iter().any(|x| !x.is_finite()) {
             return Err(ControlFault::NonFiniteTorque { t_s: meas.t_s });
         }
+        // Anti-windup: a torque over the limit is clipped, and that sample
+        // neither integrates the force error nor lets the NN learn (the
+        // error it would learn from is the limit's, not the model's).
+        let saturated = clip(&mut u, self.torque_limit_nm);
+        if saturated {
+            self.saturated_samples += 1;
+        } else if let Some(nn) = self.nn.as_mut() {
+            // The weights learn after the output used them, as before.
+            nn.learn(&x, &(q_e2t * s));
+        }
 
-        self.e_f = e_f;
+        self.e_f = if saturated { self.e_f } else { e_f };
         self.r_pr = r_pr;
         self.history = history;
         self.started = true;
@@ -672,6 +718,19 @@ where
             phase: Phase::Contact,
         })
     }
+}
+
+/// Clips every joint of `u` to `[-limit_nm, limit_nm]`; whether any was
+/// over. Real-time safe.
+fn clip<const N: usize>(u: &mut SVector<f64, N>, limit_nm: f64) -> bool {
+    let mut clipped = false;
+    for x in u.iter_mut() {
+        if x.abs() > limit_nm {
+            *x = x.signum() * limit_nm;
+            clipped = true;
+        }
+    }
+    clipped
 }
 
 /// The most free task coordinates a law is built for: a 6-joint arm on a

@@ -126,6 +126,17 @@ pub struct ControllerConfig {
     /// Implausible states in a row after which the controller stops (safe
     /// torque, exit 1). Default 50. Range [1, 100000].
     pub implausible_states_to_fault: u32,
+    /// The plant's torque limit as the controller knows it, N m per joint
+    /// (the plant's `plant.torque_limit_nm`; a bridge's own, which `nncomp
+    /// conform --torque-limit` checks): the law keeps every command within
+    /// it, clipping with anti-windup (no force integration, no NN learning
+    /// on a clipped sample). Default 50 (the contract's default limit).
+    /// Range > 0.
+    pub torque_limit_nm: f64,
+    /// Commands in a row the plant refused (`COMMAND_REJECTED`) after
+    /// which the controller stops (safe torque, exit 1), naming the
+    /// refusals. Default 20 (20 ms at 1 kHz). Range [1, 100000].
+    pub refusals_to_fault: u32,
     /// Largest change of each joint's torque, N m/s (libfranka's limit is
     /// 1000); 0 = off (default). Range >= 0.
     pub torque_rate_limit_nm_per_s: f64,
@@ -281,6 +292,8 @@ impl Default for ControllerConfig {
             max_penetration_m: 0.0,
             max_joint_velocity_rad_s: 20.0,
             implausible_states_to_fault: 50,
+            torque_limit_nm: 50.0,
+            refusals_to_fault: 20,
             torque_rate_limit_nm_per_s: 0.0,
             filters: FilterConfig::default(),
             contact: ContactConfig::default(),
@@ -455,6 +468,18 @@ impl ControllerConfig {
             c.torque_rate_limit_nm_per_s,
             c.torque_rate_limit_nm_per_s >= 0.0 && c.torque_rate_limit_nm_per_s.is_finite(),
             "must be >= 0",
+        )?;
+        check(
+            "controller.torque_limit_nm",
+            c.torque_limit_nm,
+            c.torque_limit_nm > 0.0 && c.torque_limit_nm.is_finite(),
+            "must be > 0 (the plant's torque limit, plant.torque_limit_nm or the bridge's)",
+        )?;
+        check(
+            "controller.refusals_to_fault",
+            c.refusals_to_fault,
+            (1..=100_000).contains(&c.refusals_to_fault),
+            "must be in [1, 100000]",
         )?;
         check(
             "controller.implausible_states_to_fault",
@@ -637,6 +662,10 @@ pub struct ControllerSettings {
     pub plausibility: Plausibility,
     /// Implausible states in a row that stop the run.
     pub implausible_states_to_fault: u32,
+    /// Refused commands in a row that stop the run.
+    pub refusals_to_fault: u32,
+    /// The torque limit the law keeps to, N m (for the refusal's message).
+    pub torque_limit_nm: f64,
 }
 
 impl ControllerSettings {
@@ -669,6 +698,8 @@ impl ControllerSettings {
             on_plant_return: c.on_plant_return,
             plausibility: c.plausibility(),
             implausible_states_to_fault: c.implausible_states_to_fault,
+            refusals_to_fault: c.refusals_to_fault,
+            torque_limit_nm: c.torque_limit_nm,
         }
     }
 }

@@ -22,8 +22,10 @@ pub(crate) struct ConformArgs {
     /// this many periods after the watchdog time.
     #[arg(long, default_value_t = nncomp::plant::settings::HOLD_LAST_PERIODS)]
     hold_periods: u32,
-    /// The plant's torque limit, N m (on real hardware: configure the
-    /// bridge with a low limit and pass the same here).
+    /// The controller's torque limit, N m (controller.torque_limit_nm),
+    /// which the bridge's must equal: a command at it must be applied, one
+    /// just over it refused (on real hardware: configure both low for the
+    /// first runs).
     #[arg(long, default_value_t = 50.0)]
     torque_limit: f64,
     /// |tau_i| of every valid command sent, N m (the sign alternates).

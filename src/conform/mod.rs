@@ -20,7 +20,8 @@
 //! (0.5 N m by default) and its sign alternates from one command to the
 //! next, so the robot barely moves. The only larger values are the
 //! deliberately invalid ones: NaN, +inf, and one just over
-//! [`Options::torque_limit_nm`]. On real hardware, configure the bridge with
+//! [`Options::torque_limit_nm`], and, last, one valid command at that limit
+//! on joint 1 for one sample ([`APPLIES_TORQUE_LIMIT`]). On real hardware, configure the bridge with
 //! a low torque limit and pass the same limit here. The run ends with a
 //! disabled command (no `ENABLE`, zero torque) on every path: all checks
 //! done, a check failed, the stop flag (Ctrl-C) set, or a panic (the
@@ -94,6 +95,11 @@ pub const WATCHDOG_UNDER_FOREIGN_TRAFFIC: &str = "watchdog_under_foreign_traffic
 /// Name of the check that a disabled command is honoured and disarms the
 /// watchdog.
 pub const DISABLED_COMMAND: &str = "disabled_command";
+/// Name of the check that a command at the controller's torque limit
+/// (`--torque-limit`, the controller's `controller.torque_limit_nm`) is
+/// applied as it is: a bridge whose own limit is lower would refuse (or
+/// clip) the controller's commands in a run.
+pub const APPLIES_TORQUE_LIMIT: &str = "applies_torque_limit";
 /// Name of the check that a restarted controller (new, higher sequence
 /// base, fresh ports) is accepted.
 pub const CONTROLLER_RESTART: &str = "controller_restart";
@@ -116,7 +122,7 @@ enum Runner {
 /// report lists them; docs/CONTRACT.md ("Checking a bridge") numbers them
 /// in this order from 1. The two probe checks come first, then
 /// [`FIRST_STATE`] and [`JOINT_COUNT`], without which nothing else runs.
-const TABLE: [(&str, Runner); 19] = [
+const TABLE: [(&str, Runner); 20] = [
     (SERVICES, Runner::Probe),
     (PLANT_NODE, Runner::Probe),
     (FIRST_STATE, Runner::Session(|s| s.first_state())),
@@ -163,6 +169,7 @@ const TABLE: [(&str, Runner); 19] = [
     ),
     (DISABLED_COMMAND, Runner::Session(watchdog::check_disabled)),
     (CONTROLLER_RESTART, Runner::Session(restart::check)),
+    (APPLIES_TORQUE_LIMIT, Runner::Session(refusals::check_limit)),
 ];
 
 /// The names of [`TABLE`].
@@ -200,8 +207,11 @@ pub struct Options {
     pub instance: String,
     /// The plant's `watchdog_periods` (the contract's default is 3).
     pub watchdog_periods: u32,
-    /// The plant's torque limit `|tau_i|`, N m (the contract's default is
-    /// 50). The over-limit command asks for just over it.
+    /// The torque limit `|tau_i|` the controller keeps to, N m
+    /// (`controller.torque_limit_nm`; the contract's default is 50), which
+    /// the plant's must equal: a command at it must be applied
+    /// ([`APPLIES_TORQUE_LIMIT`]), one just over it refused
+    /// ([`REJECTS_OVER_LIMIT`]).
     pub torque_limit_nm: f64,
     /// `|tau_i|` of every valid command the checker sends, N m.
     pub torque_nm: f64,

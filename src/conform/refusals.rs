@@ -20,8 +20,8 @@
 use super::session::{Abort, Received, Sent, Session};
 use super::stats::{equivalent_torque, finite, sub};
 use super::{
-    CheckResult, IGNORES_STALE, IGNORES_WRONG_MAGIC, IGNORES_WRONG_VERSION, REJECTS_INF,
-    REJECTS_NAN, REJECTS_OVER_LIMIT, SEQUENCE_BOUND,
+    CheckResult, APPLIES_TORQUE_LIMIT, IGNORES_STALE, IGNORES_WRONG_MAGIC, IGNORES_WRONG_VERSION,
+    REJECTS_INF, REJECTS_NAN, REJECTS_OVER_LIMIT, SEQUENCE_BOUND,
 };
 use crate::wire::{
     command_flags, state_flags, Checked, JointState, TorqueCommand, LAYOUT_VERSION,
@@ -199,6 +199,64 @@ fn run_value(session: &mut Session, fault: ValueFault) -> Result<CheckResult, St
         result = result.with("equivalent_torque_nm", e);
     }
     Ok(result)
+}
+
+/// [`APPLIES_TORQUE_LIMIT`]: after a priming command, one command at the
+/// controller's torque limit on joint 1 (a small torque on joint 2) must
+/// be answered without COMMAND_REJECTED and without TORQUE_SATURATED: a
+/// bridge whose own limit is below the controller's fails, naming both.
+/// A priming command follows at once, so the limit acts for one sample.
+pub(crate) fn check_limit(session: &mut Session) -> CheckResult {
+    let name = APPLIES_TORQUE_LIMIT;
+    let run = |session: &mut Session| -> Result<CheckResult, String> {
+        session.prime()?;
+        let limit = session.opts.torque_limit_nm;
+        let small = session.valid_torque()[1];
+        let torque = [limit, small];
+        let command = session.enabled(torque);
+        let sent = session.send(command).map_err(|e| e.to_string())?;
+        let k = sent.sequence();
+        let asked = format!(
+            "torque [{}, {}] N m, at the controller's torque limit (--torque-limit, \
+             controller.torque_limit_nm = {limit} N m)",
+            torque[0], torque[1]
+        );
+        let answer = session.answer(&sent).map_err(|e| e.to_string())?;
+        // Back to a small torque at once, whatever the answer.
+        let _ = session.prime();
+        let Some(answer) = answer else {
+            return Ok(CheckResult::fail(
+                name,
+                format!("{asked} (sequence {k}) not answered"),
+            ));
+        };
+        let detail = format!(
+            "{asked} (sequence {k}): answered by sample {} with flags {}",
+            answer.state.sequence,
+            answer.flag_names()
+        );
+        let why = if answer.has(state_flags::COMMAND_REJECTED) {
+            Some("refused (COMMAND_REJECTED)")
+        } else if answer.has(state_flags::TORQUE_SATURATED) {
+            Some("clipped (TORQUE_SATURATED)")
+        } else {
+            None
+        };
+        Ok(match why {
+            None => CheckResult::pass(name, format!("applied: {detail}")),
+            Some(what) => CheckResult::fail(
+                name,
+                format!(
+                    "{what}: the plant's torque limit is below the controller's {limit} N m; \
+                     every larger command of a run would be {what}. Set the bridge's limit \
+                     (plant.torque_limit_nm) to the controller's, or the controller's \
+                     controller.torque_limit_nm (and --torque-limit) to the bridge's: {detail}"
+                ),
+            ),
+        }
+        .with("torque_limit_nm", limit))
+    };
+    run(session).unwrap_or_else(|e| CheckResult::fail(name, e))
 }
 
 /// What happened after a command that must not be answered.

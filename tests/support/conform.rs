@@ -9,7 +9,7 @@ use std::process::Command;
 
 /// Every check, in the order the report lists them (and docs/CONTRACT.md
 /// numbers them).
-pub const CHECKS: [&str; 19] = [
+pub const CHECKS: [&str; 20] = [
     "services",
     "plant_node",
     "first_state",
@@ -29,6 +29,7 @@ pub const CHECKS: [&str; 19] = [
     "watchdog_under_foreign_traffic",
     "disabled_command",
     "controller_restart",
+    "applies_torque_limit",
 ];
 
 /// The checks whose verdict is a timing judgement of the plant side. On a

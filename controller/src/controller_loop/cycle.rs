@@ -59,10 +59,14 @@ struct Times {
     computed_ns: u64,
 }
 
-/// Whether `state` says that the plant refused command `last_sent`, the
-/// last one sent, and applied its safe torque instead.
-fn refuses(state: &JointState, last_sent: u64) -> bool {
-    state.has(state_flags::COMMAND_REJECTED) && state.last_command_sequence == last_sent
+/// What `state` says of a command of this controller (numbered from
+/// `first_sent`) not answered before (above `answered`): `Some(true)` if
+/// the plant refused it and applied its safe torque instead, `Some(false)`
+/// if it processed it, `None` if the state answers nothing new (a
+/// republication, or another controller's command).
+fn answer(state: &JointState, first_sent: u64, answered: u64) -> Option<bool> {
+    let seq = state.last_command_sequence;
+    (seq >= first_sent && seq > answered).then(|| state.has(state_flags::COMMAND_REJECTED))
 }
 
 /// The flags of a cycle's command: ENABLE, or only `KEEP_PAIRED` once the
@@ -121,6 +125,12 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         let Some(reading) = self.measure(state, read_ns)? else {
             return Ok(());
         };
+        // The law, the telemetry and the statistics see the controller's
+        // time: the plant's, less the time of the first state used.
+        let state = &JointState {
+            time_s: state.time_s - self.time_origin_s,
+            ..*state
+        };
         let computed = self.compute(state)?;
         let times = Times {
             release_ns,
@@ -140,9 +150,14 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         read_ns: u64,
     ) -> Result<Option<Reading>, ControllerError> {
         self.last_state_sequence = Some(state.sequence);
-        if refuses(state, self.command_sequence) {
-            // The plant refused the last command and applied its safe torque.
-            self.counters.commands_refused += 1;
+        if let Some(refused) = answer(state, self.first_command_sequence, self.last_answered) {
+            self.last_answered = state.last_command_sequence;
+            if refused {
+                // The plant refused a command and applied its safe torque.
+                self.note_refusal()?;
+            } else {
+                self.refused_in_row = 0;
+            }
         }
         // The plant clipped the last torque: hold the force integral
         // (anti-windup, when the law's shaping is on).
@@ -201,6 +216,9 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         };
         self.ports.publish(&command)?;
         let published_ns = self.clock.now_ns();
+        self.last_torque_nm = out.u[..L::JOINTS as usize]
+            .iter()
+            .fold(0.0, |m, u| m.max(u.abs()));
         self.round_trips.remember(command.sequence, stamp_ns);
         Ok(Published {
             sequence: command.sequence,
@@ -259,6 +277,39 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         // counts against this cycle's deadline, as it always has.
         if self.log_due.due(self.clock.now_ns()) {
             self.log_window(false);
+        }
+        Ok(())
+    }
+
+    /// Counts a refused command; warns at once about the first, then at
+    /// most once a second with the count since the last warning; stops the
+    /// run after `refusals_to_fault` in a row. Real-time safe but for the
+    /// rare warning (formatted only when it is logged).
+    fn note_refusal(&mut self) -> Result<(), ControllerError> {
+        self.counters.commands_refused += 1;
+        self.refused_in_row += 1;
+        self.refusals_unreported += 1;
+        if self.refused_in_row >= self.settings.refusals_to_fault {
+            return Err(ControllerError::Refused {
+                count: self.refused_in_row,
+                total: self.counters.commands_refused,
+                last_torque_nm: self.last_torque_nm,
+                limit_nm: self.settings.torque_limit_nm,
+            });
+        }
+        if self.refusal_warning.due(self.clock.now_ns()) {
+            tracing::warn!(
+                target: LOG_TARGET,
+                refused = self.refusals_unreported,
+                total_refused = self.counters.commands_refused,
+                in_row = self.refused_in_row,
+                last_torque_nm = self.last_torque_nm,
+                torque_limit_nm = self.settings.torque_limit_nm,
+                refusals_to_fault = self.settings.refusals_to_fault,
+                "the plant refused commands (COMMAND_REJECTED) and applied its safe torque; \
+                 this warning folds in every refusal since the last one"
+            );
+            self.refusals_unreported = 0;
         }
         Ok(())
     }
@@ -334,12 +385,17 @@ mod tests {
     }
 
     #[test]
-    fn only_a_refusal_of_the_last_command_counts() {
-        assert!(refuses(&state(state_flags::COMMAND_REJECTED, 7), 7));
-        // An older refusal (the state answers an earlier command), or the
-        // last one applied.
-        assert!(!refuses(&state(state_flags::COMMAND_REJECTED, 6), 7));
-        assert!(!refuses(&state(state_flags::TORQUE_SATURATED, 7), 7));
+    fn each_command_of_ours_is_answered_once_refused_or_not() {
+        use state_flags::{COMMAND_REJECTED, TORQUE_SATURATED};
+        // Our commands are numbered from 5; 6 was answered before.
+        assert_eq!(answer(&state(COMMAND_REJECTED, 7), 5, 6), Some(true));
+        assert_eq!(answer(&state(TORQUE_SATURATED, 7), 5, 6), Some(false));
+        assert_eq!(answer(&state(0, 7), 5, 6), Some(false));
+        // A republication of an answer already counted.
+        assert_eq!(answer(&state(COMMAND_REJECTED, 6), 5, 6), None);
+        // Another controller's command (below our first).
+        assert_eq!(answer(&state(COMMAND_REJECTED, 4), 5, 0), None);
+        assert_eq!(answer(&state(COMMAND_REJECTED, 5), 5, 0), Some(true));
     }
 
     #[test]

@@ -93,6 +93,14 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
         loop {
             if let Some(state) = self.newest_state()? {
                 if self.awaiting_first_state || answers(&state, self.command_sequence) {
+                    if self.awaiting_first_state {
+                        // The law's time starts at the first state used,
+                        // whatever the plant's clock reads (a free-run
+                        // plant started early): no jump in the desired
+                        // motion. A plant started with the controller
+                        // reads 0 here, and nothing changes.
+                        self.time_origin_s = state.time_s;
+                    }
                     self.awaiting_first_state = false;
                     return Ok(Wait::Answer(state));
                 }

@@ -93,6 +93,24 @@ pub enum ControllerError {
         /// What was wrong with the last one.
         why: Implausible,
     },
+    /// Too many commands in a row refused by the plant.
+    #[error(
+        "the plant refused {count} commands in a row (COMMAND_REJECTED, {total} in all; the last \
+         asked for up to {last_torque_nm:.3} N m, within controller.torque_limit_nm = \
+         {limit_nm} N m): the plant's torque limit is probably lower than the controller's; set \
+         controller.torque_limit_nm to the plant's (plant.torque_limit_nm, or the bridge's), \
+         docs/BRIDGE.md"
+    )]
+    Refused {
+        /// How many in a row.
+        count: u32,
+        /// How many in the run.
+        total: u64,
+        /// The largest `|tau_i|` of the last command refused, N m.
+        last_torque_nm: f64,
+        /// The controller's torque limit, N m.
+        limit_nm: f64,
+    },
     /// The plant reported a fault.
     #[error("the plant reports a fault (state {sequence})")]
     PlantFault {
@@ -147,7 +165,27 @@ pub struct ControllerLoop<L: CycleLaw, C: Clock = MonotonicClock> {
     /// Implausible states in a row, and the time of the last state used.
     implausible_in_row: u32,
     last_used_time_s: Option<f64>,
+    /// The plant's `time_s` of the first state used (at the start, and
+    /// after the plant came back): the law's time origin, so that the
+    /// desired motion starts at its beginning whatever the plant's clock
+    /// reads (docs/CONTRACT.md, "The controller's time").
+    time_origin_s: f64,
     command_sequence: u64,
+    /// The first sequence this controller sends: a state's
+    /// `last_command_sequence` below it answers another controller.
+    first_command_sequence: u64,
+    /// The highest `last_command_sequence` of a state taken in: each
+    /// command's answer (applied or refused) is counted once.
+    last_answered: u64,
+    /// Refused commands in a row, and those not yet in a (rate-limited)
+    /// warning.
+    refused_in_row: u32,
+    refusals_unreported: u64,
+    refusal_warning: Throttle,
+    /// The largest `|tau_i|` of the last enabled command, N m.
+    last_torque_nm: f64,
+    /// The hint about deadline misses on a shared machine was logged.
+    miss_hint_given: bool,
     /// The statistics log event, once per `log_interval_ns`.
     log_due: Throttle,
     /// Misses not yet reported by a (rate-limited) warning.
@@ -189,6 +227,10 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
     ) -> Self {
         let now = clock.now_ns();
         let settings_mode = settings.mode;
+        // Command sequences start at the monotonic clock, in ns, so that
+        // a restarted controller continues above its predecessor and the
+        // plant does not refuse its commands as stale (docs/CONTRACT.md).
+        let command_sequence = monotonic_ns();
         Self {
             run: run.clone(),
             clock,
@@ -216,10 +258,15 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
             plant: None,
             implausible_in_row: 0,
             last_used_time_s: None,
-            // Command sequences start at the monotonic clock, in ns, so that
-            // a restarted controller continues above its predecessor and the
-            // plant does not refuse its commands as stale (docs/CONTRACT.md).
-            command_sequence: monotonic_ns(),
+            time_origin_s: 0.0,
+            command_sequence,
+            first_command_sequence: command_sequence + 1,
+            last_answered: 0,
+            refused_in_row: 0,
+            refusals_unreported: 0,
+            refusal_warning: Throttle::new(WARN_INTERVAL_NS),
+            last_torque_nm: 0.0,
+            miss_hint_given: false,
             misses_unreported: 0,
             nn_freeze_reported: false,
             miss_warning: Throttle::new(WARN_INTERVAL_NS),

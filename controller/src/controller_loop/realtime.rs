@@ -163,6 +163,22 @@ impl<L: CycleLaw, C: Clock> ControllerLoop<L, C> {
                 "deadline missed (this warning folds in every miss since the last one)"
             );
             self.misses_unreported = 0;
+            if !self.miss_hint_given {
+                self.miss_hint_given = true;
+                let fifo = nncomp_core::rt::process::runs_under_fifo();
+                tracing::warn!(
+                    target: LOG_TARGET,
+                    sched_fifo = fifo,
+                    "hint: deadline misses are expected on a machine shared with other work, {}: \
+                     give the controller SCHED_FIFO and a CPU of its own \
+                     (controller.realtime, deploy/PREPARING.md); this hint is logged once",
+                    if fifo {
+                        "even under SCHED_FIFO"
+                    } else {
+                        "above all under SCHED_OTHER, which this controller runs under"
+                    }
+                );
+            }
         }
     }
 }

@@ -60,6 +60,13 @@ fn os_error() -> String {
     std::io::Error::last_os_error().to_string()
 }
 
+/// Whether the calling thread runs under SCHED_FIFO (one syscall; for a
+/// rare log line, not for the loop).
+pub fn runs_under_fifo() -> bool {
+    // SAFETY: sched_getscheduler(0) reads the calling thread's policy.
+    unsafe { libc::sched_getscheduler(0) == libc::SCHED_FIFO }
+}
+
 /// Applies `config` to the calling process (the affinity and the scheduler
 /// to the calling thread, which is the loop's). Never fails: refusals are
 /// logged once and listed in the result.

@@ -123,9 +123,37 @@ fn setup<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Trans
     }
 }
 
+/// iceoryx2 looks for its config file (`config/iceoryx2.toml`, then the
+/// user's, then the system's) when the first node is created, and warns
+/// "No config file was loaded, a config with default values will be used"
+/// when there is none, which is the usual case: every process of every run
+/// printed it. The lookup is made here once, before the first node, with
+/// iceoryx2's log level at `Error` for that call only: a config file is
+/// still found and used, its absence is no longer a warning. (So is a file
+/// found but unreadable, which iceoryx2 skips as before: its warning about
+/// it is lost too, the price of not patching iceoryx2.)
+fn look_up_iceoryx2_config() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        use iceoryx2::prelude::{set_log_level, LogLevel};
+        let level = match iceoryx2_log::get_log_level() {
+            0 => LogLevel::Trace,
+            1 => LogLevel::Debug,
+            2 => LogLevel::Info,
+            3 => LogLevel::Warn,
+            4 => LogLevel::Error,
+            _ => LogLevel::Fatal,
+        };
+        set_log_level(LogLevel::Error);
+        let _ = iceoryx2::config::Config::global_config();
+        set_log_level(level);
+    });
+}
+
 /// A node of the given role (`plant`, `controller`, `monitor`) of instance
 /// `instance`, with iceoryx2's signal handling off.
 fn node(role: &str, instance: &str) -> Result<Node<Svc>, TransportError> {
+    look_up_iceoryx2_config();
     let name = format!("nncomp-{role}-{instance}");
     let node_name = NodeName::new(&name).map_err(setup(format!("node name {name}")))?;
     NodeBuilder::new()

@@ -109,6 +109,10 @@ pub struct PlantRuntime<B: Bridge<N>, const N: usize = 2> {
     last_stale_warning_ns: Option<u64>,
     /// When a command of another joint count was last warned about.
     last_joint_count_warning_ns: Option<u64>,
+    /// Commands refused for their values (over the limit, not finite) not
+    /// yet reported, and when the last report was.
+    refusals_unreported: u64,
+    last_refusal_warning_ns: Option<u64>,
 }
 
 impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
@@ -158,6 +162,8 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
             last_foreign_report_ns: 0,
             last_stale_warning_ns: None,
             last_joint_count_warning_ns: None,
+            refusals_unreported: 0,
+            last_refusal_warning_ns: None,
         })
     }
 
@@ -294,8 +300,14 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
                 c.commands_rejected_joint_count += 1;
                 self.warn_joint_count(cmd.joint_count, now_ns);
             }
-            Verdict::RejectNonFinite => c.commands_rejected_nonfinite += 1,
-            Verdict::RejectLimit => c.commands_rejected_limit += 1,
+            Verdict::RejectNonFinite => {
+                c.commands_rejected_nonfinite += 1;
+                self.warn_refused(cmd, now_ns);
+            }
+            Verdict::RejectLimit => {
+                c.commands_rejected_limit += 1;
+                self.warn_refused(cmd, now_ns);
+            }
         }
         self.watchdog.refused();
         self.flags |= state_flags::COMMAND_REJECTED;
@@ -354,6 +366,39 @@ impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
                 "refused as stale: a command must be numbered above every command this plant \
                  has applied (start at CLOCK_MONOTONIC ns, docs/CONTRACT.md \"Sequence numbers\")"
             );
+        }
+    }
+
+    /// A command refused for its values (over `torque_limit_nm`, or not
+    /// finite): the first is logged at once, then at most one warning a
+    /// second with the count since the last one. Formats only when it logs.
+    fn warn_refused(&mut self, cmd: &TorqueCommand, now_ns: u64) {
+        self.refusals_unreported += 1;
+        let due = self
+            .last_refusal_warning_ns
+            .is_none_or(|t| now_ns.saturating_sub(t) >= WARN_INTERVAL_NS);
+        if due {
+            self.last_refusal_warning_ns = Some(now_ns);
+            let largest_nm = cmd.torque_nm[..N].iter().fold(0.0_f64, |m, t| {
+                if t.is_finite() {
+                    m.max(t.abs())
+                } else {
+                    f64::INFINITY
+                }
+            });
+            let c = &self.counters;
+            tracing::warn!(
+                command_sequence = cmd.sequence,
+                refused = self.refusals_unreported,
+                over_limit_total = c.commands_rejected_limit,
+                not_finite_total = c.commands_rejected_nonfinite,
+                largest_nm,
+                torque_limit_nm = self.settings.torque_limit_nm,
+                "refused a command over the torque limit or not finite: the safe torque is \
+                 applied (this warning folds in every refusal since the last one; a controller \
+                 whose controller.torque_limit_nm is above this plant's limit is refused often)"
+            );
+            self.refusals_unreported = 0;
         }
     }
 
