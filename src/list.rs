@@ -50,7 +50,7 @@ fn parse(name: &str) -> Option<(&'static str, &str)> {
 /// The instances with at least one node on this machine, by name.
 pub fn instances() -> Vec<InstanceEntry> {
     let mut by_instance: BTreeMap<String, Vec<NodeEntry>> = BTreeMap::new();
-    let config = iceoryx2::config::Config::global_config();
+    let config = crate::transport::iceoryx2_config();
     let _ = Node::<Svc>::list(config, |state| {
         let (view_name, id, alive) = match &state {
             NodeState::Alive(view) => (

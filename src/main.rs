@@ -14,6 +14,7 @@ use cmd::experiment::{plot, run_sim, run_two_process, PlotArgs, RunArgs, SimArgs
 use cmd::model::{model, ModelArgs};
 use cmd::monitor::{list, record, relay, watch, ListArgs, RecordArgs, RelayArgs, WatchArgs};
 use cmd::sweep::{sweep, SweepArgs};
+use cmd::Failure;
 use nncomp::experiment::{Config, PRESETS};
 
 #[derive(Parser)]
@@ -69,12 +70,12 @@ fn main() -> ExitCode {
         Command::Model(args) => return model(&args),
         Command::Sim(args) => run_sim(&args),
         Command::Run(args) => run_two_process(&args),
-        Command::Record(args) => record(&args),
-        Command::Plot(args) => plot(&args),
-        Command::Watch(args) => watch(&args),
-        Command::Relay(args) => relay(&args),
-        Command::List(args) => list(&args),
-        Command::Sweep(args) => sweep(&args),
+        Command::Record(args) => record(&args).map_err(Failure::from),
+        Command::Plot(args) => plot(&args).map_err(Failure::from),
+        Command::Watch(args) => watch(&args).map_err(Failure::from),
+        Command::Relay(args) => relay(&args).map_err(Failure::from),
+        Command::List(args) => list(&args).map_err(Failure::from),
+        Command::Sweep(args) => sweep(&args).map_err(Failure::from),
         Command::Presets => {
             for (name, _) in PRESETS {
                 let description = Config::preset(name)
@@ -85,9 +86,15 @@ fn main() -> ExitCode {
             Ok(())
         }
     };
+    // One rule for every program (README): 2 for bad arguments or
+    // configuration, 1 for a run that failed.
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
+        Err(Failure::Usage(message)) => {
+            eprintln!("nncomp: {message}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Fault(message)) => {
             eprintln!("nncomp: {message}");
             ExitCode::FAILURE
         }

@@ -11,7 +11,7 @@ use std::process::Command;
 
 use nncomp::transport::StateMonitorPorts;
 use support::conform::conform;
-use support::{instance, shared, u64_of, wait_for, Proc, Scratch, CONTROLLER, PLANT};
+use support::{instance, shared, u64_of, wait_for, Proc, Scratch, CONTROLLER, NNCOMP, PLANT};
 
 /// A plant of `config` on `id`, `clock` follow or free-run, JSON summary.
 fn plant(scratch: &Scratch, id: &str, config: &str, extra: &[&str]) -> Proc {
@@ -184,4 +184,279 @@ fn a_free_run_plant_started_2_s_early_gives_no_jump() {
     ] {
         assert_eq!(u64_of(&counts, key), 0, "{key}: {counts}");
     }
+}
+
+// The papercuts a newcomer hit (issue 22, item 5), each with its test.
+
+/// iceoryx2 warned "No config file was loaded" in every process of every
+/// run; the transport now looks its config up quietly first.
+#[test]
+fn a_run_does_not_warn_that_no_iceoryx2_config_file_was_loaded() {
+    let _ipc = shared();
+    let id = instance("quiet");
+    let scratch = Scratch::new(&id);
+    let mut run = Proc::spawn(
+        &scratch,
+        "run",
+        NNCOMP,
+        &[
+            "run",
+            "--instance",
+            &id,
+            "--lockstep",
+            "--duration",
+            "0.05",
+            "--json",
+        ],
+    );
+    run.wait_for_code(0);
+    let log = run.stderr();
+    assert!(
+        log.contains("plant running"),
+        "the daemons' logs reach stderr: {log}"
+    );
+    assert!(!log.contains("No config file was loaded"), "{log}");
+}
+
+/// A deadline miss every second said nothing about SCHED_OTHER on a shared
+/// machine; the first now adds one hint, once, naming deploy/PREPARING.md.
+/// A budget of 1 us makes every cycle miss.
+#[test]
+fn deadline_misses_hint_once_at_sched_other_and_deploy_preparing() {
+    let _ipc = shared();
+    let id = instance("hint");
+    let scratch = Scratch::new(&id);
+    let plant_config = scratch.write("plant.toml", "");
+    let mut p = plant(&scratch, &id, &plant_config, &["--clock", "free-run"]);
+    let config = scratch.write(
+        "ctl.toml",
+        "[controller]\nbudget_us = 1\nlost_after_cycles = 100000\n",
+    );
+    let mut ctl = Proc::spawn(
+        &scratch,
+        "nncomp-controller",
+        CONTROLLER,
+        &[
+            "--instance",
+            &id,
+            "--realtime",
+            "--duration",
+            "0.2",
+            "--config",
+            &config,
+            "--json",
+        ],
+    );
+    ctl.wait_for_code(0);
+    assert!(u64_of(&ctl.json()["timing"], "deadline_misses") > 0);
+    let log = ctl.stderr();
+    let hints = log.matches("hint: deadline misses").count();
+    assert_eq!(hints, 1, "{log}");
+    assert!(
+        log.contains("deploy/PREPARING.md") && log.contains("SCHED_OTHER"),
+        "{log}"
+    );
+    p.signal(libc::SIGTERM);
+    p.wait_for_code(0);
+}
+
+/// `nncomp sim` and `run` exited 1 on a bad configuration, the daemons 2:
+/// now 2 from every program (README, "exit status").
+#[test]
+fn a_bad_configuration_exits_2_from_every_program() {
+    let id = instance("exit2");
+    let scratch = Scratch::new(&id);
+    let bad = scratch.write("bad.toml", "[controller]\nk_d = -1.0\n");
+    for (program, args) in [
+        (NNCOMP, vec!["sim", "--config", &bad]),
+        (NNCOMP, vec!["run", "--config", &bad, "--instance", &id]),
+        (CONTROLLER, vec!["--config", &bad, "--instance", &id]),
+    ] {
+        let out = Command::new(program).args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{program} {args:?}: {err}");
+        assert!(err.contains("controller.k_d"), "{err}");
+    }
+    let bad_plant = scratch.write("bad_plant.toml", "[plant]\ntorque_limit_nm = 0.0\n");
+    let out = Command::new(PLANT)
+        .args(["--config", &bad_plant, "--instance", &id])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// `nncomp-controller` with no plant printed a table of zeros and
+/// "contacts made / lost 1 / 0" after 0 cycles; now it says no cycle ran.
+/// A summary over a window the run never reached says so too.
+#[test]
+fn a_controller_without_a_plant_prints_no_table_of_zeros() {
+    let _ipc = shared();
+    let id = instance("noplant");
+    let scratch = Scratch::new(&id);
+    let config = scratch.write("ctl.toml", "[controller]\nlockstep_timeout_s = 0.3\n");
+    let mut ctl = Proc::spawn(
+        &scratch,
+        "nncomp-controller",
+        CONTROLLER,
+        &["--instance", &id, "--lockstep", "--config", &config],
+    );
+    ctl.wait_for_code(1);
+    let table = ctl.stdout();
+    assert!(table.contains("no cycle ran"), "{table}");
+    assert!(!table.contains("contacts made / lost"), "{table}");
+    assert!(!table.contains("position error rms"), "{table}");
+    // The same in JSON: the figures are null, and the reason is given.
+    let mut ctl = Proc::spawn(
+        &scratch,
+        "nncomp-controller-json",
+        CONTROLLER,
+        &[
+            "--instance",
+            &id,
+            "--lockstep",
+            "--config",
+            &config,
+            "--json",
+        ],
+    );
+    ctl.wait_for_code(1);
+    let s = ctl.json();
+    assert!(s["position_error_rms_m"].is_null(), "{s}");
+    assert_eq!(s["contacts_made"], 0, "{s}");
+    assert!(
+        s["window_empty"]
+            .as_str()
+            .is_some_and(|w| w.contains("no cycle ran")),
+        "{s}"
+    );
+}
+
+/// A run that died at 20 ms summarised with `--from 6` printed
+/// `position_error_rms_m: 0.0`; now the window's figures are null and
+/// `window_empty` says when the run ended.
+#[test]
+fn a_summary_of_a_run_that_never_reached_its_window_says_so() {
+    let _ipc = shared();
+    let id = instance("window");
+    let scratch = Scratch::new(&id);
+    let config = scratch.write("plant.toml", "[plant]\ntorque_limit_nm = 1.0\n");
+    let mut p = plant(&scratch, &id, &config, &["--no-watchdog"]);
+    let mut ctl = Proc::spawn(
+        &scratch,
+        "nncomp-controller",
+        CONTROLLER,
+        &["--instance", &id, "--lockstep", "--from", "6", "--json"],
+    );
+    ctl.wait_for_code(1);
+    let s = ctl.json();
+    assert!(s["position_error_rms_m"].is_null(), "{s}");
+    assert!(s["force_error_rms_n"].is_null(), "{s}");
+    let why = s["window_empty"].as_str().unwrap_or_default();
+    assert!(why.contains("before the window from 6 s"), "{s}");
+    p.signal(libc::SIGTERM);
+    p.wait_for_code(0);
+}
+
+/// `nncomp record --instance nosuch` waited forever, silently; now it says
+/// which instance it waits for, lists the running ones, and `--timeout`
+/// ends the wait (exit 1, naming the instance).
+#[test]
+fn record_of_an_instance_that_is_not_there_says_so_and_times_out() {
+    let _ipc = shared();
+    let id = instance("nosuch");
+    let scratch = Scratch::new(&id);
+    let csv = scratch.path("x.csv").display().to_string();
+    let mut rec = Proc::spawn(
+        &scratch,
+        "record",
+        NNCOMP,
+        &[
+            "record",
+            "--instance",
+            &id,
+            "--csv",
+            &csv,
+            "--timeout",
+            "0.5",
+        ],
+    );
+    rec.wait_for_code(1);
+    let log = rec.stderr();
+    assert!(
+        log.contains(&format!("waiting for its first sample")),
+        "{log}"
+    );
+    assert!(
+        log.contains(&format!("no sample from instance `{id}`")),
+        "{log}"
+    );
+    assert!(
+        log.contains("running") || log.contains("no instance"),
+        "{log}"
+    );
+}
+
+/// The largest |number| among an SVG's text labels (its axes' ticks).
+fn largest_label(svg: &str) -> f64 {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let inner = t.split('>').nth(1)?.split('<').next()?;
+            inner.trim().parse::<f64>().ok()
+        })
+        .fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// `nncomp plot`: the -10 N force error at t = 0 set the force axis, so the
+/// steady error could not be seen; `--from` draws the window and the axis
+/// follows it (here a 4 s run from 2 s).
+#[test]
+fn plot_from_a_time_fits_the_force_axis_to_the_window() {
+    let id = instance("plot");
+    let scratch = Scratch::new(&id);
+    let csv = scratch.path("run.csv").display().to_string();
+    let out = Command::new(NNCOMP)
+        .args(["sim", "--duration", "4", "--csv", &csv])
+        .output()
+        .expect("sim");
+    assert!(out.status.success());
+    let label = |from: &str, dir: &str| {
+        let dir = scratch.path(dir).display().to_string();
+        let out = Command::new(NNCOMP)
+            .args(["plot", "--csv", &csv, "--out", &dir, "--from", from])
+            .output()
+            .expect("plot");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let svg = std::fs::read_to_string(format!("{dir}/force_error.svg")).expect("svg");
+        largest_label(&svg)
+    };
+    let whole = label("0", "whole");
+    let window = label("2", "window");
+    // The labels are the force axis's and the time axis's (0 to 4 s).
+    assert!(
+        whole >= 9.0,
+        "the whole run's axis reaches the -10 N: {whole}"
+    );
+    assert!(
+        window <= 4.0,
+        "from 2 s the force axis follows the steady error: {window}"
+    );
+}
+
+/// README: the main job's summary and the results table are over the same
+/// window, [6 s, 12 s].
+#[test]
+fn the_main_job_prints_the_window_of_the_readme_table() {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .expect("README.md");
+    let main_job = readme
+        .lines()
+        .find(|l| l.starts_with("cargo build --release && ./target/release/nncomp run"))
+        .expect("the main job's command");
+    assert!(main_job.ends_with("nncomp run --from 6"), "{main_job}");
+    assert!(readme.contains("RMS over [6 s, 12 s] of a 12 s run (`--from 6`"));
 }

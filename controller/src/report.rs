@@ -16,6 +16,45 @@ pub const CSV_HEADER: &str = "t,r_p,r_pd,lambda,lambda_d,e_p,force_error,s,v1,v2
 /// The human-readable summary table.
 pub fn summary_table(s: &Summary) -> String {
     let mut out = String::new();
+    if let Some(why) = &s.window_empty {
+        // No figure over an empty window (a table of zeros read as perfect
+        // tracking): say why instead.
+        for (name, value) in [
+            ("preset", s.preset.clone()),
+            ("nn", s.nn.to_string()),
+            (
+                "duration",
+                format!("{} s ({} cycles)", s.duration_s, s.cycles),
+            ),
+            (
+                "error window",
+                format!(
+                    "[{} s, {} s]: no samples, {why}",
+                    s.window_from_s, s.duration_s
+                ),
+            ),
+        ] {
+            let _ = writeln!(out, "{name:<22} {value}");
+        }
+        if s.cycles > 0 {
+            let _ = writeln!(
+                out,
+                "{:<22} {:.3e} m",
+                "constraint drift max", s.constraint_drift_max_m
+            );
+            let _ = writeln!(
+                out,
+                "{:<22} {:.4e} N",
+                "force peak |lambda|", s.force_peak_n
+            );
+            let _ = writeln!(
+                out,
+                "{:<22} {} / {}",
+                "contacts made / lost", s.contacts_made, s.contacts_lost
+            );
+        }
+        return out;
+    }
     let rows: [(&str, String); 14] = [
         ("preset", s.preset.clone()),
         ("nn", s.nn.to_string()),

@@ -297,14 +297,19 @@ pub struct Summary {
     /// Control cycles run.
     pub cycles: u64,
     /// RMS of `e_p` over the window in m.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub position_error_rms_m: f64,
     /// Max of `|e_p|` over the window in m.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub position_error_max_m: f64,
     /// RMS of `lambda - lambda_d` over the window in N.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub force_error_rms_n: f64,
     /// Max of `|lambda - lambda_d|` over the window in N.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub force_error_max_n: f64,
     /// RMS of `s` over the window in m/s.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub s_rms: f64,
     /// Max `|Phi|` over the whole run in m.
     pub constraint_drift_max_m: f64,
@@ -326,6 +331,18 @@ pub struct Summary {
     /// A URDF arm's own numbers (absent for the five-bar).
     #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
     pub arm: Option<ArmTracking>,
+    /// Why the error window holds no sample, when it holds none (the run
+    /// ended before it, or no cycle ran); the window's figures are then
+    /// not numbers (`null` in JSON), never a 0 that reads as perfect
+    /// tracking. Absent when the window has samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_empty: Option<String>,
+}
+
+/// A figure that is `null` in JSON (an empty window's) reads back as NaN.
+fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    use serde::Deserialize;
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// What a run of a URDF arm adds to its [`Summary`].
@@ -333,9 +350,11 @@ pub struct Summary {
 pub struct ArmTracking {
     /// Every free coordinate's error over the window, as one RMS norm (m
     /// and rad mixed).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub task_error_rms: f64,
     /// The smallest contact force in the window, N (> 0: pressing
     /// throughout).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub force_min_n: f64,
     /// The largest `|tau_i|` commanded over the whole run, N m.
     pub torque_max_nm: f64,
@@ -355,6 +374,8 @@ pub struct WindowStats {
     task_sq: f64,
     force_min: f64,
     torque_max: f64,
+    /// The time of the last record, s.
+    last_t: f64,
 }
 
 impl WindowStats {
@@ -364,6 +385,7 @@ impl WindowStats {
     /// coordinates (1: along a line; 2: a circle in a plane), `s` the first
     /// coordinate's.
     pub fn add(&mut self, r: &Record, path: usize, in_window: bool) {
+        self.last_t = r.t;
         self.drift_max = self.drift_max.max(r.r_f.abs());
         self.force_peak = self.force_peak.max(r.lambda.abs());
         let joints = r.joints as usize;
@@ -393,11 +415,22 @@ impl WindowStats {
         }
     }
 
+    /// The RMS of `n` squares summing to `sum_sq`; NaN for none (an empty
+    /// window has no figure).
     fn rms(sum_sq: f64, n: u64) -> f64 {
         if n == 0 {
-            0.0
+            f64::NAN
         } else {
             (sum_sq / n as f64).sqrt()
+        }
+    }
+
+    /// `value`, or NaN for an empty window.
+    fn or_nan(value: f64, n: u64) -> f64 {
+        if n == 0 {
+            f64::NAN
+        } else {
+            value
         }
     }
 }
@@ -497,20 +530,32 @@ impl Tracker {
                 window_from_s: self.window_from_s,
                 cycles,
                 position_error_rms_m: WindowStats::rms(stats.e_p_sq, n),
-                position_error_max_m: stats.e_p_max,
+                position_error_max_m: WindowStats::or_nan(stats.e_p_max, n),
                 force_error_rms_n: WindowStats::rms(stats.force_sq, n),
-                force_error_max_n: stats.force_max,
+                force_error_max_n: WindowStats::or_nan(stats.force_max, n),
                 s_rms: WindowStats::rms(stats.s_sq, n),
                 constraint_drift_max_m: stats.drift_max,
                 nn_weight_norm: law.nn_weight_norm,
                 nn_frozen: law.nn_frozen,
                 force_peak_n: stats.force_peak,
-                contacts_made: law.contacts_made,
+                // No cycle, no contact (the law's 1 means "started on the
+                // surface", which a run that never started did not).
+                contacts_made: if cycles == 0 { 0 } else { law.contacts_made },
                 contacts_lost: law.contacts_lost,
                 arm: self.arm.then(|| ArmTracking {
                     task_error_rms: WindowStats::rms(stats.task_sq, n),
                     force_min_n: if n == 0 { f64::NAN } else { stats.force_min },
                     torque_max_nm: stats.torque_max,
+                }),
+                window_empty: (n == 0).then(|| {
+                    if cycles == 0 {
+                        "no cycle ran: no joint state was used".to_owned()
+                    } else {
+                        format!(
+                            "the run ended at t = {:.3} s, before the window from {} s",
+                            stats.last_t, self.window_from_s
+                        )
+                    }
                 }),
             },
             samples: self.records.iter().map(Record::sample).collect(),

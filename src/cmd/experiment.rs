@@ -12,6 +12,8 @@ use nncomp::rt::signals;
 use nncomp::settings::RobotModel;
 use nncomp::sim::{self, SimRun};
 
+use super::Failure;
+
 #[derive(Args)]
 pub(crate) struct RunArgs {
     #[command(flatten)]
@@ -54,6 +56,10 @@ pub(crate) struct PlotArgs {
     /// Title prefix of the figures.
     #[arg(long, default_value = "nncomp")]
     title: String,
+    /// Draw only from this time on, s (the axes follow the window: `--from
+    /// 6` shows the steady error, which the -10 N of t = 0 hides).
+    #[arg(long, default_value_t = 0.0)]
+    from: f64,
 }
 
 /// What `sim` and `run` share.
@@ -90,7 +96,8 @@ pub(crate) struct ExperimentArgs {
 }
 
 impl ExperimentArgs {
-    fn config(&self) -> Result<Config, String> {
+    /// The experiment; a bad one is a usage failure (exit status 2).
+    fn config(&self) -> Result<Config, Failure> {
         Config::experiment(
             &self.preset,
             self.config.as_deref(),
@@ -98,7 +105,7 @@ impl ExperimentArgs {
             self.no_nn,
             self.from,
         )
-        .map_err(|e| e.to_string())
+        .map_err(|e| Failure::Usage(e.to_string()))
     }
 }
 
@@ -111,14 +118,14 @@ pub(crate) struct SimArgs {
     plot: Option<PathBuf>,
 }
 
-pub(crate) fn run_sim(args: &SimArgs) -> Result<(), String> {
+pub(crate) fn run_sim(args: &SimArgs) -> Result<(), Failure> {
     let config = args.exp.config()?;
     config
         .run
         .require_finite_duration("`nncomp sim`, which has no other end")
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Failure::Usage(e.to_string()))?;
     if config.robot.model == RobotModel::Urdf {
-        return run_sim_urdf(&config, args);
+        return Ok(run_sim_urdf(&config, args)?);
     }
     let record = args.exp.csv.is_some() || args.plot.is_some();
     let run = match &args.exp.mcap {
@@ -267,7 +274,7 @@ fn plot_both(
     Ok(())
 }
 
-pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
+pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), Failure> {
     // Fail on a bad config here, before any process starts.
     let config = args.exp.config()?;
     if args.exp.csv.is_some() || args.plot.is_some() {
@@ -276,7 +283,7 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
             .require_finite_duration(
                 "--csv and --plot: they keep every sample, in memory allocated before the run",
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| Failure::Usage(e.to_string()))?;
     }
     let stop = signals::install()?;
     let scratch = args.plot.as_ref().map(|dir| {
@@ -303,10 +310,10 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
         }),
     };
     if !(args.bridge_timeout.is_finite() && args.bridge_timeout > 0.0) {
-        return Err(format!(
+        return Err(Failure::Usage(format!(
             "--bridge-timeout {}: must be a positive number of seconds",
             args.bridge_timeout
-        ));
+        )));
     }
     if let Some(name) = &request.instance {
         nncomp::wire::service_names(name)?;
@@ -318,7 +325,7 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
         print!("{}", report::run_table(&outcome.summary));
     }
     if !outcome.failures.is_empty() {
-        return Err(outcome.failures.join("; "));
+        return Err(Failure::Fault(outcome.failures.join("; ")));
     }
     if let (Some(dir), Some((first, second))) = (&args.plot, &scratch) {
         let toggled = RunRequest {
@@ -329,7 +336,10 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
         };
         let other = launcher::run(&toggled, &stop)?;
         if !other.failures.is_empty() {
-            return Err(format!("comparison run: {}", other.failures.join("; ")));
+            return Err(Failure::Fault(format!(
+                "comparison run: {}",
+                other.failures.join("; ")
+            )));
         }
         let first_csv = request.csv.as_ref().unwrap_or(first);
         let (with_nn, without_nn) = if args.exp.no_nn {
@@ -337,26 +347,46 @@ pub(crate) fn run_two_process(args: &RunArgs) -> Result<(), String> {
         } else {
             (first_csv, second)
         };
-        draw(dir, &args.exp.preset, with_nn, Some(without_nn))?;
+        draw(dir, &args.exp.preset, with_nn, Some(without_nn), 0.0)?;
     }
     Ok(())
 }
 
 pub(crate) fn plot(args: &PlotArgs) -> Result<(), String> {
-    draw(&args.out, &args.title, &args.csv, args.baseline.as_deref())
+    if !args.from.is_finite() || args.from < 0.0 {
+        return Err(format!("--from {}: must be a time >= 0 s", args.from));
+    }
+    draw(
+        &args.out,
+        &args.title,
+        &args.csv,
+        args.baseline.as_deref(),
+        args.from,
+    )
 }
 
+/// Draws the figures of the records from `from_s` on (the axes are fitted
+/// to what is drawn).
 fn draw(
     dir: &std::path::Path,
     title: &str,
     with_nn: &std::path::Path,
     without_nn: Option<&std::path::Path>,
+    from_s: f64,
 ) -> Result<(), String> {
-    let a = report::read_records_csv(with_nn).map_err(|e| e.to_string())?;
-    let b = match without_nn {
+    let mut a = report::read_records_csv(with_nn).map_err(|e| e.to_string())?;
+    let mut b = match without_nn {
         Some(p) => report::read_records_csv(p).map_err(|e| e.to_string())?,
         None => Vec::new(),
     };
+    a.retain(|r| r.t >= from_s);
+    b.retain(|r| r.t >= from_s);
+    if a.is_empty() {
+        return Err(format!(
+            "{}: no sample from t = {from_s} s on (--from)",
+            with_nn.display()
+        ));
+    }
     for p in report::plot_figures(dir, title, &a, &b).map_err(|e| e.to_string())? {
         eprintln!("wrote {}", p.display());
     }

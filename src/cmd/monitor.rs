@@ -47,6 +47,10 @@ pub(crate) struct RecordArgs {
     /// Stop after this many seconds without telemetry (once some arrived).
     #[arg(long, default_value_t = 2.0)]
     idle_timeout: f64,
+    /// Give up, with exit status 1, after this many seconds without a
+    /// first sample (default: wait until stopped).
+    #[arg(long)]
+    timeout: Option<f64>,
 }
 
 #[derive(Args)]
@@ -120,6 +124,15 @@ pub(crate) fn record(args: &RecordArgs) -> Result<(), String> {
         mcap: args.mcap.clone(),
         robot,
         idle_timeout: std::time::Duration::from_secs_f64(args.idle_timeout.max(0.0)),
+        first_sample_timeout: match args.timeout {
+            Some(t) if t.is_finite() && t > 0.0 => Some(std::time::Duration::from_secs_f64(t)),
+            Some(t) => {
+                return Err(format!(
+                    "--timeout {t}: must be a positive number of seconds"
+                ))
+            }
+            None => None,
+        },
         transport: if args.remote.zenoh {
             "zenoh"
         } else {
@@ -132,9 +145,27 @@ pub(crate) fn record(args: &RecordArgs) -> Result<(), String> {
         .map(|p| p.display().to_string())
         .collect();
     let mut source = open_source(&args.instance, &args.remote)?;
+    let running = if args.remote.zenoh {
+        String::new()
+    } else {
+        let names: Vec<String> = nncomp::list::instances()
+            .into_iter()
+            .filter(|i| i.nodes.iter().any(|n| n.alive))
+            .map(|i| i.instance)
+            .collect();
+        match (names.iter().any(|n| *n == args.instance), names.is_empty()) {
+            (true, _) => String::new(),
+            (false, true) => "; no instance is running on this machine".to_owned(),
+            (false, false) => format!("; running: {}", names.join(", ")),
+        }
+    };
+    let limit = args
+        .timeout
+        .map_or("until stopped".to_owned(), |t| format!("up to {t} s"));
     let outcome = live::record(&what, source.as_mut(), &stop, || {
         eprintln!(
-            "recording {} into {} (Ctrl-C to stop)",
+            "recording instance `{}` into {} (Ctrl-C to stop): waiting for its first sample, \
+             {limit}{running}",
             args.instance,
             into.join(" and ")
         );

@@ -34,6 +34,9 @@ pub struct LiveRecording {
     pub robot: RobotNames,
     /// Stop after this long without any sample, once some arrived.
     pub idle_timeout: Duration,
+    /// Give up after this long without a first sample (`None`: wait until
+    /// stopped).
+    pub first_sample_timeout: Option<Duration>,
     /// Where the samples come from (`iceoryx2`, `zenoh`), for the metadata.
     pub transport: &'static str,
 }
@@ -96,6 +99,7 @@ pub fn record(
         None => None,
     };
     ready();
+    let started = Instant::now();
     let mut outcome = LiveOutcome::default();
     let mut last_seen: Option<Instant> = None;
     let mut failure: Option<String> = None;
@@ -153,6 +157,17 @@ pub fn record(
             last_seen = Some(Instant::now());
         } else if last_seen.is_some_and(|t| t.elapsed() > what.idle_timeout) {
             break;
+        } else if last_seen.is_none()
+            && what
+                .first_sample_timeout
+                .is_some_and(|limit| started.elapsed() > limit)
+        {
+            return Err(format!(
+                "no sample from instance `{}` within {:.1} s (--timeout); `nncomp list` shows \
+                 the instances running",
+                what.instance,
+                started.elapsed().as_secs_f64()
+            ));
         }
         if stopping {
             // One last drain happened above, after the stop was seen.

@@ -207,12 +207,7 @@ fn draw(f: &mut Frame, instance: &str, d: &Dashboard, silent: Duration) {
         widths,
     )
     .header(Row::new(vec!["us", "p50", "p99", "p99.9", "max"]).bold())
-    .block(Block::bordered().title(format!(
-        " timing, last window: deadline misses {}  skipped periods {}  stale states {} ",
-        w.map_or(0, |w| w.deadline_misses),
-        w.map_or(0, |w| w.skipped_periods),
-        w.map_or(0, |w| w.states_stale),
-    )));
+    .block(Block::bordered().title(timing_title(d)));
     f.render_widget(table, timing);
 
     let nn = t.map_or("-".to_owned(), |t| {
@@ -233,7 +228,7 @@ fn draw(f: &mut Frame, instance: &str, d: &Dashboard, silent: Duration) {
             d.deadline_missed
         )),
         Line::from(format!(
-            "plant: {} states  in contact {}  watchdog trips {}  rejected {}  saturated {}  held {}  bridge errors {}{}",
+            "plant, since watch attached: {} states  in contact {}  watchdog trips {}  rejected {}  saturated {}  held {}  bridge errors {}{}",
             p.states,
             if p.in_contact { "yes" } else { "no" },
             p.watchdog_trips,
@@ -272,4 +267,19 @@ fn joints_line(state: Option<&JointState>) -> String {
         "joints {}   wrench on the tool (N; N m): {wrench}",
         s.joint_count
     )
+}
+
+/// The timing block's title: the last window's own counts once two
+/// windows have come, before that the run's totals so far, labelled so.
+fn timing_title(d: &Dashboard) -> String {
+    match (d.window_counts(), d.timing) {
+        (Some((misses, skipped, stale)), _) => format!(
+            " timing, last window: deadline misses {misses}  skipped periods {skipped}  stale states {stale} "
+        ),
+        (None, Some(w)) => format!(
+            " timing, last window; run so far: deadline misses {}  skipped periods {}  stale states {} ",
+            w.deadline_misses, w.skipped_periods, w.states_stale
+        ),
+        (None, None) => " timing: no window yet ".to_owned(),
+    }
 }

@@ -42,6 +42,9 @@ pub struct Dashboard {
     pub telemetry: Option<Telemetry>,
     /// The newest timing window.
     pub timing: Option<TimingWindow>,
+    /// The timing window before it (its counts are the run's totals, so
+    /// the last window's own are the difference).
+    previous_timing: Option<TimingWindow>,
     /// The newest joint state.
     pub state: Option<JointState>,
     /// Plant counts.
@@ -69,7 +72,12 @@ impl Dashboard {
     pub fn add(&mut self, sample: &Recorded) {
         match sample {
             Recorded::Telemetry(t) => self.add_telemetry(t),
-            Recorded::Timing(w) => self.timing = Some(*w),
+            Recorded::Timing(w) => {
+                // A restarted controller counts from 0 again.
+                let restarted = self.timing.is_some_and(|last| w.cycles < last.cycles);
+                self.previous_timing = if restarted { None } else { self.timing };
+                self.timing = Some(*w);
+            }
             Recorded::State(s) => self.add_state(s),
             Recorded::Command(_) => {}
         }
@@ -118,6 +126,20 @@ impl Dashboard {
         p.in_contact = s.flags & state_flags::IN_CONTACT != 0;
         p.fault |= s.flags & state_flags::FAULT != 0;
         self.state = Some(*s);
+    }
+
+    /// The last timing window's own counts (deadline misses, skipped
+    /// periods, stale states): the newest window's run totals less those
+    /// of the window before it. `None` until two windows have come (the
+    /// first one seen carries the totals of the run so far:
+    /// [`Self::timing`]).
+    pub fn window_counts(&self) -> Option<(u64, u64, u64)> {
+        let (w, p) = (self.timing?, self.previous_timing?);
+        Some((
+            w.deadline_misses.saturating_sub(p.deadline_misses),
+            w.skipped_periods.saturating_sub(p.skipped_periods),
+            w.states_stale.saturating_sub(p.states_stale),
+        ))
     }
 
     /// RMS of the position error over the last [`WINDOW_S`], m.
@@ -242,6 +264,36 @@ mod tests {
         }
         d.add(&Recorded::Telemetry(telemetry(0.0, 3e-3, 0.0)));
         assert!((d.position_rms() - 3e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_last_window_s_misses_are_its_own_not_the_run_s_total() {
+        let window = |misses: u64, stale: u64, time_s: f64| TimingWindow {
+            magic: 0,
+            layout_version: 0,
+            flags: 0,
+            cycles: (time_s * 1000.0) as u64,
+            stamp_ns: 0,
+            time_s,
+            wake_lateness: Default::default(),
+            execution: Default::default(),
+            state_age: Default::default(),
+            round_trip: Default::default(),
+            period: Default::default(),
+            deadline_misses: misses,
+            skipped_periods: misses / 2,
+            states_stale: stale,
+        };
+        let mut d = Dashboard::default();
+        d.add(&Recorded::Timing(window(40, 7, 1.0)));
+        assert_eq!(d.window_counts(), None, "one window: only the run's totals");
+        d.add(&Recorded::Timing(window(43, 7, 2.0)));
+        assert_eq!(d.window_counts(), Some((3, 1, 0)));
+        d.add(&Recorded::Timing(window(43, 9, 3.0)));
+        assert_eq!(d.window_counts(), Some((0, 0, 2)));
+        // A new controller counts from 0.
+        d.add(&Recorded::Timing(window(1, 0, 1.0)));
+        assert_eq!(d.window_counts(), None);
     }
 
     #[test]

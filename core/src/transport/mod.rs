@@ -133,6 +133,13 @@ fn setup<E: std::fmt::Debug>(what: impl Into<String>) -> impl FnOnce(E) -> Trans
 /// found but unreadable, which iceoryx2 skips as before: its warning about
 /// it is lost too, the price of not patching iceoryx2.)
 fn look_up_iceoryx2_config() {
+    let _ = iceoryx2_config();
+}
+
+/// iceoryx2's global config, looked up as [`node`] does (without the "No
+/// config file was loaded" warning): for code that lists nodes without
+/// creating one (`nncomp list`).
+pub fn iceoryx2_config() -> &'static iceoryx2::config::Config {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         use iceoryx2::prelude::{set_log_level, LogLevel};
@@ -148,6 +155,7 @@ fn look_up_iceoryx2_config() {
         let _ = iceoryx2::config::Config::global_config();
         set_log_level(level);
     });
+    iceoryx2::config::Config::global_config()
 }
 
 /// A node of the given role (`plant`, `controller`, `monitor`) of instance
