@@ -547,9 +547,10 @@ fn a_six_axis_sensor_at_the_tool_projected_on_the_normal_reads_what_the_normal_s
         assert!((b / a - 1.0).abs() < 0.2, "{preset}: {a} N against {b} N");
         assert!(number(&six, "force_min_n") > 9.0, "{six}");
     }
-    // The five-bar's sensor reads along the normal: refused, naming the key.
+    // The five-bar's sensor reads along the normal: refused, naming the key,
+    // with the status of a bad configuration (README, "exit status").
     let (code, _, err) = run("tuned-case1", "force_sensor = \"six-axis\"");
-    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("plant.sensors.force_sensor"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
