@@ -1104,7 +1104,9 @@ fn invalid_configs_fail_with_the_right_message() {
         for args in [&mut plant_args, &mut controller_args, &mut run_args] {
             args.extend_from_slice(&source);
         }
-        let mut runs = vec![("nncomp", NNCOMP, &run_args, 1)];
+        // One exit status for a bad configuration from every program: 2
+        // (README, "exit status"; `nncomp run` gave 1 before issue 22).
+        let mut runs = vec![("nncomp", NNCOMP, &run_args, 2)];
         if bad.readers != Readers::PlantSide {
             runs.push(("nncomp-controller", CONTROLLER, &controller_args, 2));
         }
