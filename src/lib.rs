@@ -12,6 +12,7 @@
 //!   sim          the in-process sampled-data loop (plant and law, no transport)
 //!   launcher     `nncomp run`: the two daemons as child processes
 //!   conform      `nncomp conform`: checks any plant side against the contract
+//!   identify     `nncomp identify`: the five-bar's model fitted from a running plant
 //!   list         `nncomp list`: the instances on this machine
 //!   report       tables, CSV, figures
 //! ```
@@ -24,6 +25,7 @@
 pub mod arm_loop;
 pub mod conform;
 pub mod experiment;
+pub mod identify;
 pub mod launcher;
 pub mod list;
 pub mod recording;

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 use cmd::conform::{conform, ConformArgs};
 use cmd::experiment::{plot, run_sim, run_two_process, PlotArgs, RunArgs, SimArgs};
+use cmd::identify::{identify, IdentifyArgs};
 use cmd::model::{model, ModelArgs};
 use cmd::monitor::{list, record, relay, watch, ListArgs, RecordArgs, RelayArgs, WatchArgs};
 use cmd::sweep::{sweep, SweepArgs};
@@ -60,6 +61,11 @@ enum Command {
     /// pose, the tool point's Jacobian and J' q', in the base frame
     /// (docs/ROBOTS.md); exit 2 for bad arguments or a URDF that gives no model.
     Model(ModelArgs),
+    /// Fit the five-bar's nominal model ([controller.nominal]) from a
+    /// running plant or bridge: an exciting motion on the wall, least
+    /// squares, the fit with its standard errors (docs/BRIDGE.md); exit 1
+    /// if refused, 2 for bad arguments.
+    Identify(IdentifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +73,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Conform(args) => return conform(&args),
         Command::Model(args) => return model(&args),
+        Command::Identify(args) => return identify(&args),
         Command::Sim(args) => run_sim(&args),
         Command::Run(args) => run_two_process(&args),
         Command::Record(args) => record(&args),

@@ -3,6 +3,7 @@
 
 pub(crate) mod conform;
 pub(crate) mod experiment;
+pub(crate) mod identify;
 pub(crate) mod model;
 pub(crate) mod monitor;
 pub(crate) mod sweep;
