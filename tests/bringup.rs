@@ -382,10 +382,7 @@ fn record_of_an_instance_that_is_not_there_says_so_and_times_out() {
     );
     rec.wait_for_code(1);
     let log = rec.stderr();
-    assert!(
-        log.contains(&format!("waiting for its first sample")),
-        "{log}"
-    );
+    assert!(log.contains("waiting for its first sample"), "{log}");
     assert!(
         log.contains(&format!("no sample from instance `{id}`")),
         "{log}"

@@ -153,7 +153,7 @@ pub(crate) fn record(args: &RecordArgs) -> Result<(), String> {
             .filter(|i| i.nodes.iter().any(|n| n.alive))
             .map(|i| i.instance)
             .collect();
-        match (names.iter().any(|n| *n == args.instance), names.is_empty()) {
+        match (names.contains(&args.instance), names.is_empty()) {
             (true, _) => String::new(),
             (false, true) => "; no instance is running on this machine".to_owned(),
             (false, false) => format!("; running: {}", names.join(", ")),

@@ -276,7 +276,6 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identified, 
         ports.drain(&mut sink).map_err(|e| run(e.to_string()))?;
         std::thread::sleep(Duration::from_millis(2));
     }
-    drop(sink);
     if !status.success() {
         return Err(run(format!(
             "the identification run stopped early: nncomp-controller exited with {status} \
