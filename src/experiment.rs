@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use nalgebra::Vector2;
 use nncomp_controller::build::{self, FiveBarLaw};
+use nncomp_controller::preflight::{self, PlantSide, Preflight};
 use nncomp_controller::settings::ControllerConfig;
 use nncomp_core::cli as files;
 use nncomp_core::model::five_bar::FiveBarKinematics;
@@ -136,7 +137,44 @@ impl Config {
         self.plant.validate(&self.run, &robot)?;
         self.controller.validate(&self.run)?;
         self.trajectory.validate(self.run.sample_period_s)?;
-        self.check_start_against_guard()
+        self.check_start_against_guard()?;
+        self.preflight().map(drop)
+    }
+
+    /// What the pre-flight reads of `[plant]`: the start, the torque
+    /// limit, whether the robot starts off the surface.
+    pub fn plant_side(&self) -> PlantSide {
+        PlantSide {
+            initial_position_m: self.plant.initial_position_m,
+            torque_limit_nm: self.plant.torque_limit_nm,
+            off_surface: self.plant.initial_gap_m > 0.0,
+        }
+    }
+
+    /// The pre-flight (`nncomp_controller::preflight`): `[trajectory]`
+    /// walked over the run on the robot's kinematics and the nominal
+    /// model, refused where it leaves the reachable surface, comes within
+    /// the singularity guard's margin, starts too far from the robot or
+    /// needs more torque than the plant accepts; torque warnings
+    /// ([`Config::preflight_warnings`]). [`Config::validate`] runs it; a
+    /// command line calls it again for the warnings. Set-up only.
+    pub fn preflight(&self) -> Result<Preflight, ConfigError> {
+        if self.robot.model == RobotModel::Urdf {
+            return crate::arm_loop::preflight_urdf(self);
+        }
+        preflight::five_bar(
+            &self.controller,
+            &self.kinematics(),
+            &self.run,
+            &self.trajectory,
+            &self.plant_side(),
+        )
+    }
+
+    /// The pre-flight's torque warnings (the walk made again): the path's
+    /// with `controller.torque_preflight = "warn"`, the first cycle's.
+    pub fn preflight_warnings(&self) -> Vec<String> {
+        self.preflight().map(|p| p.warnings).unwrap_or_default()
     }
 
     /// The sections a URDF arm reads, and what it does not model yet
@@ -146,7 +184,8 @@ impl Config {
         let joints = crate::arm_loop::urdf_joint_names(&self.robot)?.len();
         self.controller.validate_for_joints(&self.run, joints)?;
         self.trajectory.validate(self.run.sample_period_s)?;
-        crate::arm_loop::validate_urdf_config(self)
+        crate::arm_loop::validate_urdf_config(self)?;
+        self.preflight().map(drop)
     }
 
     /// The plant's start must not trip the controller's singularity guard

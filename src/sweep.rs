@@ -17,8 +17,10 @@
 //! ```
 //!
 //! Each line is `{"sweep": ID, "index": K, "point": {key: value, ...},
-//! "summary": {...}}` (or `"error": "..."` instead of the summary when the
-//! run stopped early), where `ID` identifies the sweep file's content, so
+//! "summary": {...}}` (or `"refused": "..."` instead of the summary when
+//! the configuration was refused at load, naming the key: a bad value, or
+//! a path the pre-flight refuses; or `"error": "..."` when the run stopped
+//! early), where `ID` identifies the sweep file's content, so
 //! that lines of another sweep are never mixed in. A point's line depends
 //! only on the file and the point, so any subset of points, in any order,
 //! on any machine, gives the same lines bit for bit.
@@ -138,58 +140,59 @@ impl Sweep {
         out
     }
 
-    /// Runs point `index` and returns its JSON line (without the newline).
-    pub fn run_point(&self, index: usize) -> String {
-        let point = self.point(index);
+    /// The configuration of point `index` and its preset, loaded and
+    /// checked as the point would run it (the pre-flight included), or
+    /// why it is refused, naming the key. Runs nothing.
+    pub fn point_config(&self, index: usize) -> Result<(String, Config), String> {
         let mut preset = self.preset.clone();
         let mut overlay = self.set.clone();
-        for (key, value) in &point {
-            if *key == "preset" {
+        for (key, value) in self.point(index) {
+            if key == "preset" {
                 match value.as_str() {
                     Some(p) => preset = p.to_owned(),
-                    None => {
-                        return self.line(
-                            index,
-                            &point,
-                            Err(format!("axis `preset`: {value} is not a preset name")),
-                        )
-                    }
+                    None => return Err(format!("axis `preset`: {value} is not a preset name")),
                 }
             } else {
-                insert_dotted(&mut overlay, key, (*value).clone());
+                insert_dotted(&mut overlay, key, value.clone());
             }
         }
-        let result = toml::to_string(&overlay)
-            .map_err(|e| e.to_string())
-            .and_then(|text| {
-                Config::layered_text(&preset, &text, &format!("sweep point {index}"))
-                    .map_err(|e| e.to_string())
-            })
-            .and_then(|config| {
-                config
-                    .run
-                    .check_window(self.window_from_s)
-                    .map_err(|e| e.to_string())?;
-                config
-                    .run
-                    .require_finite_duration("a sweep point")
-                    .map_err(|e| e.to_string())?;
-                config
-                    .require_five_bar("in a sweep")
-                    .map_err(|e| e.to_string())?;
-                simulate(&config, &preset, self.window_from_s, false)
-                    .map(|run| serde_json::to_value(run.summary).expect("a summary serialises"))
-                    .map_err(|e| e.to_string())
-            });
-        self.line(index, &point, result)
+        let text = toml::to_string(&overlay).map_err(|e| e.to_string())?;
+        let config = Config::layered_text(&preset, &text, &format!("sweep point {index}"))
+            .map_err(|e| e.to_string())?;
+        config
+            .run
+            .check_window(self.window_from_s)
+            .map_err(|e| e.to_string())?;
+        config
+            .run
+            .require_finite_duration("a sweep point")
+            .map_err(|e| e.to_string())?;
+        config
+            .require_five_bar("in a sweep")
+            .map_err(|e| e.to_string())?;
+        Ok((preset, config))
     }
 
-    fn line(
-        &self,
-        index: usize,
-        point: &[(&str, &toml::Value)],
-        result: Result<Value, String>,
-    ) -> String {
+    /// Runs point `index` and returns its JSON line (without the newline).
+    /// A point the configuration refuses (a bad value, or the pre-flight:
+    /// a path off the surface, too near a singularity, too far from the
+    /// start, over the torque limit) never runs: its line says `refused`,
+    /// and only a run that stopped early says `error`.
+    pub fn run_point(&self, index: usize) -> String {
+        let point = self.point(index);
+        let outcome = match self.point_config(index) {
+            Err(e) => Outcome::Refused(e),
+            Ok((preset, config)) => match simulate(&config, &preset, self.window_from_s, false) {
+                Ok(run) => Outcome::Summary(
+                    serde_json::to_value(run.summary).expect("a summary serialises"),
+                ),
+                Err(e) => Outcome::Stopped(e.to_string()),
+            },
+        };
+        self.line(index, &point, outcome)
+    }
+
+    fn line(&self, index: usize, point: &[(&str, &toml::Value)], outcome: Outcome) -> String {
         let point: serde_json::Map<String, Value> = point
             .iter()
             .map(|(k, v)| {
@@ -200,12 +203,24 @@ impl Sweep {
             })
             .collect();
         let mut line = serde_json::json!({ "sweep": self.id, "index": index, "point": point });
-        match result {
-            Ok(summary) => line["summary"] = summary,
-            Err(e) => line["error"] = Value::String(e),
+        match outcome {
+            Outcome::Summary(summary) => line["summary"] = summary,
+            Outcome::Refused(e) => line["refused"] = Value::String(e),
+            Outcome::Stopped(e) => line["error"] = Value::String(e),
         }
         line.to_string()
     }
+}
+
+/// What became of one point.
+enum Outcome {
+    /// It ran to its end: the summary.
+    Summary(Value),
+    /// The configuration was refused at load (never ran): why, naming the
+    /// key.
+    Refused(String),
+    /// It ran and stopped early (a guard, a fault): why.
+    Stopped(String),
 }
 
 /// Puts `value` at the dotted `key` of `table`, creating tables on the way.
@@ -438,8 +453,9 @@ mod tests {
         assert_eq!(v["summary"]["cycles"], 50);
         let bad = Sweep::parse("[grid]\n\"controller.lambda1\" = [-1.0]\n", "test").unwrap();
         let v: Value = serde_json::from_str(&bad.run_point(0)).unwrap();
-        let e = v["error"].as_str().unwrap();
+        let e = v["refused"].as_str().unwrap();
         assert!(e.contains("controller.lambda1") && e.contains("-1"), "{e}");
+        assert!(v.get("error").is_none() && v.get("summary").is_none());
     }
 
     #[test]

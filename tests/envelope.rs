@@ -52,6 +52,7 @@ fn the_robust_presets_hold_the_envelope() {
             let v: Value = serde_json::from_str(line).unwrap();
             let p = &v["point"];
             let what = format!("robust-case{case} at {p}");
+            assert!(v.get("refused").is_none(), "{what}: {}", v["refused"]);
             assert!(v.get("error").is_none(), "{what}: {}", v["error"]);
             let s = &v["summary"];
             assert!(

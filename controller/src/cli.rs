@@ -27,6 +27,7 @@ use crate::controller_loop::{
     ControllerCounters, ControllerError, ControllerLoop, ControllerReport, ControllerSettings,
 };
 use crate::plausibility::{PenetrationLimit, Plausibility};
+use crate::preflight::{self, PlantSide, Preflight};
 use crate::report;
 use crate::settings::{ControllerConfig, Mode};
 use crate::tracking::Summary;
@@ -83,6 +84,10 @@ pub struct ControllerFile {
     pub controller: ControllerConfig,
     /// `[trajectory]`.
     pub trajectory: SineTrajectory,
+    /// The pre-flight's torque warnings (`crate::preflight::check_torque`),
+    /// logged once logging is set up.
+    #[serde(skip)]
+    pub preflight_warnings: Vec<String>,
 }
 
 impl ControllerFile {
@@ -140,7 +145,65 @@ impl ControllerFile {
         }
         file.trajectory.validate(file.run.sample_period_s)?;
         file.run.check_window(window_from_s)?;
+        file.preflight_warnings = file.preflight()?.warnings;
         Ok(file)
+    }
+
+    /// What the pre-flight reads of the plant's section (the keys that
+    /// describe where the robot starts and what it accepts, not its
+    /// dynamics), with the plant's documented defaults for missing keys:
+    /// `initial_position_m` (0.35), `torque_limit_nm` (50),
+    /// `initial_gap_m` (0).
+    pub fn plant_side(&self) -> PlantSide {
+        let number = |key: &str, default: f64| {
+            self.plant.get(key).map_or(default, |v| {
+                v.as_float()
+                    .or_else(|| v.as_integer().map(|i| i as f64))
+                    .unwrap_or(default)
+            })
+        };
+        PlantSide {
+            initial_position_m: number("initial_position_m", 0.35),
+            torque_limit_nm: number("torque_limit_nm", 50.0),
+            off_surface: number("initial_gap_m", 0.0) > 0.0,
+        }
+    }
+
+    /// The pre-flight of `crate::preflight`, on the five-bar or the URDF
+    /// arm: the same walk `nncomp sim` and `nncomp run` make. Set-up only.
+    pub fn preflight(&self) -> Result<Preflight, ConfigError> {
+        match self.robot.model {
+            RobotModel::FiveBar => preflight::five_bar(
+                &self.controller,
+                &self.kinematics(),
+                &self.run,
+                &self.trajectory,
+                &self.plant_side(),
+            ),
+            RobotModel::Urdf => {
+                /// Walks the path on the arm.
+                struct Walk<'a>(&'a ControllerFile);
+                impl ArmVisitor for Walk<'_> {
+                    type Output = Result<Preflight, ConfigError>;
+                    fn visit<const N: usize, const P: usize>(
+                        self,
+                        arm: ConstrainedArm<N, P>,
+                        description: &ChainDescription,
+                    ) -> Self::Output {
+                        let c = self.0;
+                        preflight::arm(
+                            &c.controller,
+                            &description.with_inertia_scaled(c.controller.nominal_inertia_scale),
+                            arm,
+                            &c.run,
+                            &c.trajectory,
+                            &c.plant_side(),
+                        )
+                    }
+                }
+                with_arm(&self.robot, &self.surface, Walk(self))?.0
+            }
+        }
     }
 }
 
@@ -307,6 +370,9 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
         }
     }
     shared::init_logging(args.common.log_format, &config.run.log_level);
+    for warning in &config.preflight_warnings {
+        tracing::warn!("{warning}");
+    }
     let mode = if args.lockstep {
         Mode::Lockstep
     } else {

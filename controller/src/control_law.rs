@@ -176,6 +176,18 @@ pub enum ControlFault {
         /// Time of the sample in s.
         t_s: f64,
     },
+    /// The position-error guard fired at the law's first sample (the
+    /// start, or the first after a reset): the desired path is not where
+    /// the robot is, nothing diverged.
+    #[error("the desired path is {e_p_m:.4} m from the robot at the first sample (t = {t_s} s), past the position-error guard of {limit_m} m: the path does not start where the robot is (the loop never ran; docs/SAFETY.md, \"The pre-flight\")")]
+    PathStartsAway {
+        /// `e_p` in m.
+        e_p_m: f64,
+        /// The guard in m.
+        limit_m: f64,
+        /// Time of the sample in s.
+        t_s: f64,
+    },
     /// The approach's set-point went past its travel without finding the wall.
     #[error("no contact after an approach of {travel_m:.4} m at t = {t_s} s: no wall where one was expected")]
     NoContact {
@@ -223,6 +235,10 @@ pub struct ControlLaw<D, K, const N: usize, const M: usize, const P: usize> {
     /// Last `MAX_TAPS` values of `r_pr`, newest at `history[0]`.
     history: [SVector<f64, P>; MAX_TAPS],
     started: bool,
+    /// No sample has reached the guards since the start or the last
+    /// reset (a position error there is where the path starts, not a
+    /// divergence).
+    first_sample: bool,
     /// Measurement filters and torque-rate limit (off: the paper's law).
     shaping: Shaping<N, M>,
     /// Hold the force integral this sample (anti-windup): the torque was
@@ -262,6 +278,7 @@ where
             r_pr: SVector::zeros(),
             history: [SVector::zeros(); MAX_TAPS],
             started: false,
+            first_sample: true,
             shaping: Shaping::NONE,
             hold_integral: false,
             phases: None,
@@ -331,6 +348,7 @@ where
     /// came back). With `keep_weights` the NN keeps what it learned;
     /// otherwise it is rebuilt with its initial weights.
     pub fn reset(&mut self, keep_weights: bool) {
+        self.first_sample = true;
         self.shaping.reset();
         self.restart_integrators();
         if let Some(p) = self.phases.as_mut() {
@@ -455,7 +473,15 @@ where
             });
         }
         let e_p = frame.r_p - desired.r_pd;
+        let first_sample = std::mem::replace(&mut self.first_sample, false);
         if e_p.amax() > self.guards.max_position_error_m {
+            if first_sample {
+                return Err(ControlFault::PathStartsAway {
+                    e_p_m: e_p.amax(),
+                    limit_m: self.guards.max_position_error_m,
+                    t_s: meas.t_s,
+                });
+            }
             return Err(ControlFault::PositionErrorTooLarge {
                 e_p_m: e_p.amax(),
                 limit_m: self.guards.max_position_error_m,

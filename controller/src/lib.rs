@@ -8,6 +8,7 @@
 //! tracking         error statistics of a run, constant space
 //! filters          measurement low-pass, torque-rate limit, anti-windup
 //! plausibility     which measurements the controller refuses to use
+//! preflight        the desired path walked at load: reach, singularity, start, torque
 //! controller_loop  lockstep and real-time loops over the transport
 //! report, cli      (feature `cli`) tables, CSV, the nncomp-controller command line
 //! ```
@@ -25,6 +26,7 @@ pub mod cycle_law;
 pub mod filters;
 pub mod phases;
 pub mod plausibility;
+pub mod preflight;
 pub mod settings;
 pub mod tracking;
 

@@ -15,6 +15,7 @@ use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{ForceFeedthrough, NnInput, NnWiring, MAX_TAPS};
 use crate::phases::{OnContactLoss, PhaseSettings};
 use crate::plausibility::{PenetrationLimit, Plausibility};
+use crate::preflight::TorquePreflight;
 
 /// What the controller does when the plant is lost.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -109,6 +110,11 @@ pub struct ControllerConfig {
     /// ... or when `|det [J; P]|` falls below this (near a singularity),
     /// m^2. Default 0.02 (the paper's workspace stays above 0.2). Range >= 0.
     pub min_jacobian_det: f64,
+    /// What the pre-flight does when the torque it estimates along the
+    /// path (the nominal model's, and the law's first cycle from rest)
+    /// exceeds `plant.torque_limit_nm`: `refuse` the configuration
+    /// (default) or `warn` and run (`crate::preflight`, docs/SAFETY.md).
+    pub torque_preflight: TorquePreflight,
     /// A state whose position is off the wall by more than this is not
     /// used, m (`|Phi(q)|`). Default 0.001; 0 turns the check off (a bridge
     /// without a wall, such as the mock). Range [0, 1].
@@ -277,6 +283,7 @@ impl Default for ControllerConfig {
             on_plant_return: OnPlantReturn::Reset,
             max_position_error_m: 0.5,
             min_jacobian_det: 0.02,
+            torque_preflight: TorquePreflight::Refuse,
             max_constraint_error_m: 0.001,
             max_penetration_m: 0.0,
             max_joint_velocity_rad_s: 20.0,

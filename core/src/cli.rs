@@ -14,6 +14,7 @@
 //! [`Default`], so that a key left out anywhere takes the default of the
 //! struct that owns it.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -268,7 +269,8 @@ pub struct CommonArgs {
 }
 
 /// Sends `tracing` (and iceoryx2's log, through its `tracing` feature) to
-/// stderr in the chosen format; `RUST_LOG` picks the level, else `level`
+/// stderr in the chosen format, coloured only on a terminal
+/// ([`log_colour`]); `RUST_LOG` picks the level, else `level`
 /// (`run.log_level` of the config).
 pub fn init_logging(format: LogFormat, level: &str) {
     let filter = EnvFilter::try_from_default_env()
@@ -276,11 +278,19 @@ pub fn init_logging(format: LogFormat, level: &str) {
         .unwrap_or_else(|_| EnvFilter::new("info"));
     let builder = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr);
+        .with_writer(std::io::stderr)
+        .with_ansi(log_colour(format, std::io::stderr().is_terminal()));
     let _ = match format {
         LogFormat::Text => builder.try_init(),
         LogFormat::Json => builder.json().flatten_event(true).try_init(),
     };
+}
+
+/// Whether log lines carry ANSI colour: only text lines, and only to a
+/// terminal (a pipe, a file, journald or a log collector gets plain
+/// text; `NO_COLOR` is honoured by the subscriber on top of this).
+pub fn log_colour(format: LogFormat, stderr_is_terminal: bool) -> bool {
+    format == LogFormat::Text && stderr_is_terminal
 }
 
 /// Prints `summary` as one JSON line, or the text `table` makes.

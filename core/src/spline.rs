@@ -74,6 +74,11 @@ impl CubicSpline {
         Ok(Self { t, y, m })
     }
 
+    /// The last knot's time, s: the spline is held from there on.
+    pub fn end_s(&self) -> f64 {
+        self.t[self.t.len() - 1]
+    }
+
     /// `(y, y', y'')` at `t`. Real-time safe (no allocation; a binary
     /// search over the knots).
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {

@@ -91,14 +91,18 @@ pub(crate) struct ExperimentArgs {
 
 impl ExperimentArgs {
     fn config(&self) -> Result<Config, String> {
-        Config::experiment(
+        let config = Config::experiment(
             &self.preset,
             self.config.as_deref(),
             self.duration,
             self.no_nn,
             self.from,
         )
-        .map_err(|e| e.to_string())
+        .map_err(|e| e.to_string())?;
+        for warning in config.preflight_warnings() {
+            eprintln!("nncomp: warning: {warning}");
+        }
+        Ok(config)
     }
 }
 
