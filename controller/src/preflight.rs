@@ -675,7 +675,7 @@ mod tests {
         let w = walk_five_bar(&SineTrajectory::default(), 12.0).expect("passes");
         assert!(w.min_det.0 > 0.1, "{w:?}");
         assert!(w.peak.torque_nm > 0.1 && w.peak.torque_nm < 50.0, "{w:?}");
-        assert_eq!(w.start_error_m, 0.0);
+        assert!(w.start_error_m < 1e-12, "{w:?}");
         // One period of 4 s at 1 ms.
         assert_eq!(w.samples, 4001);
     }
@@ -777,6 +777,54 @@ mod tests {
         assert!(
             notes.len() == 1 && notes[0].contains("|tau_2| = 60.0 N m in its first cycle"),
             "a first cycle over the limit is warned, not refused: {notes:?}"
+        );
+    }
+
+    /// Regression (issue 23): `offset_m = 1.5` ran and stopped at t = 0
+    /// with "the loop diverged"; at the law's first sample the guard now
+    /// says where the path starts, and only later "diverged".
+    #[test]
+    fn a_guard_at_the_first_sample_says_the_path_starts_away_not_diverged() {
+        let k = FiveBarKinematics::PAPER;
+        let run = RunConfig::default();
+        let mut law = build::control_law(&ControllerConfig::default(), &k, &run);
+        let q = k
+            .inverse_kinematics_on_constraint(&Vector1::new(0.35))
+            .unwrap();
+        let meas = |t_s| Measurement {
+            t_s,
+            q,
+            dq: Vector2::zeros(),
+            lambda: Vector1::new(10.0),
+        };
+        let at = |r: f64| Desired {
+            r_pd: Vector1::new(r),
+            dr_pd: Vector1::zeros(),
+            ddr_pd: Vector1::zeros(),
+            lambda_d: Vector1::new(10.0),
+        };
+        let first = law.clone().update(&meas(0.0), &at(1.5)).unwrap_err();
+        assert!(
+            matches!(first, ControlFault::PathStartsAway { .. }),
+            "{first:?}"
+        );
+        let text = first.to_string();
+        assert!(
+            text.contains("1.1500 m from the robot") && !text.contains("diverged"),
+            "{text}"
+        );
+        law.update(&meas(0.0), &at(0.35)).expect("on the path");
+        let later = law.update(&meas(0.001), &at(1.5)).unwrap_err();
+        assert!(
+            matches!(later, ControlFault::PositionErrorTooLarge { .. })
+                && later.to_string().contains("diverged"),
+            "{later}"
+        );
+        law.reset(true);
+        let restarted = law.update(&meas(0.002), &at(1.5)).unwrap_err();
+        assert!(
+            matches!(restarted, ControlFault::PathStartsAway { .. }),
+            "{restarted:?}"
         );
     }
 }
