@@ -378,8 +378,19 @@ mod tests {
                 && err.contains("min_jacobian_det"),
             "{err}"
         );
+        // A lower guard accepts the start; since the pre-flight (issue
+        // 23), the default path, 0.50 m away from it, is refused on its
+        // own account, and a path held at the start passes with a guard
+        // whose 1.5x margin the start's |det| (0.0146) clears.
         let lower = "[plant]\ninitial_position_m = 0.8466\n[controller]\nmin_jacobian_det = 0.01\n";
-        let ok = Config::from_toml(lower);
+        let err = Config::from_toml(lower).unwrap_err().to_string();
+        assert!(
+            err.contains("trajectory.offset_m") && err.contains("from the robot's start"),
+            "{err}"
+        );
+        let held = "[plant]\ninitial_position_m = 0.8466\n[controller]\nmin_jacobian_det = 0.005\n\
+                    [trajectory]\noffset_m = 0.8466\namplitude_m = 0.0\n";
+        let ok = Config::from_toml(held);
         assert!(ok.is_ok(), "a lower guard accepts it: {ok:?}");
     }
 

@@ -251,8 +251,8 @@ where
 {
     let start_error_m = (motion.at(0.0).r_pd - kinematics.task_position(q_start)).amax();
     let bound_m = START_ERROR_FRACTION * limits.max_position_error_m;
-    // Not `>`: a NaN error is refused too.
-    if !(start_error_m <= bound_m) {
+    // A NaN error is refused too.
+    if start_error_m.is_nan() || start_error_m > bound_m {
         return Err(PathFault::StartTooFar {
             error_m: start_error_m,
             bound_m,
@@ -285,7 +285,7 @@ where
                 bound: det_bound,
             });
         };
-        if !(det >= det_bound) {
+        if det.is_nan() || det < det_bound {
             return Err(PathFault::NearSingular {
                 at_s: t_s,
                 r_pd: r_pd(),
@@ -467,7 +467,7 @@ pub fn check_torque(
     let over = format!("over plant.torque_limit_nm = {limit} N m");
     let mut warnings = Vec::new();
     let p = &walk.peak;
-    if !(p.torque_nm <= limit) {
+    if p.torque_nm.is_nan() || p.torque_nm > limit {
         let (key, value) = torque_key(trajectory, p.force_part_nm > 0.5 * p.torque_nm);
         let what = format!(
             "asks the nominal model for |tau_{}| = {:.1} N m at t = {} s on the path \
@@ -495,7 +495,7 @@ pub fn check_torque(
         }
     }
     let (first_nm, first_joint) = first_cycle;
-    if !(first_nm <= limit) {
+    if first_nm.is_nan() || first_nm > limit {
         let (key, value) = torque_key(trajectory, false);
         warnings.push(format!(
             "`{key}` = {value} makes the law command |tau_{}| = {first_nm:.1} N m in its first \
