@@ -141,13 +141,16 @@ fn every_preset_and_every_envelope_point_passes_the_preflight_unchanged() {
         for no_nn in [false, true] {
             let c = Config::experiment(name, None, None, no_nn, 0.0)
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
+            // Timed for the note only (no timing is asserted).
+            let started = std::time::Instant::now();
             let p = c.preflight().unwrap_or_else(|e| panic!("{name}: {e}"));
+            let took_ms = started.elapsed().as_secs_f64() * 1e3;
             assert!(p.warnings.is_empty(), "{name}: {:?}", p.warnings);
             ControllerFile::experiment(name, None, None, no_nn, 0.0)
                 .unwrap_or_else(|e| panic!("{name}, the controller's view: {e}"));
             if !no_nn {
                 eprintln!(
-                    "{name}: {} samples over {} s, min |det [J; P]| {:.4} at {} s, peak |tau_{}| {:.2} N m at {} s, first cycle {:.2} N m",
+                    "{name}: {} samples over {} s in {took_ms:.2} ms, min |det [J; P]| {:.4} at {} s, peak |tau_{}| {:.2} N m at {} s, first cycle {:.2} N m",
                     p.walk.samples,
                     p.walk.horizon_s,
                     p.walk.min_det.0,

@@ -4,8 +4,9 @@
 //! Every program that reads a configuration and runs the law (`nncomp
 //! sim`, `nncomp run`, each point of `nncomp sweep`, `nncomp-controller`)
 //! walks `[trajectory]` on the robot's exact kinematics and the
-//! controller's nominal model, every [`WALK_STEP_S`] (coarser when the
-//! walk would take more than [`MAX_WALK_SAMPLES`]), over [`horizon_s`]: the
+//! controller's nominal model, every [`WALK_STEP_S`] (a URDF arm every
+//! [`ARM_WALK_STEP_S`]; coarser when the walk would take more than
+//! [`MAX_WALK_SAMPLES`]), over [`horizon_s`]: the
 //! run, or one period of a periodic path when the run is longer. It
 //! refuses, naming the `[trajectory]` key and the first time and value
 //! where it fails, a path that
@@ -29,7 +30,7 @@
 //! starts moving asks for a jump in velocity ([`check_torque`]).
 //!
 //! Set-up only: it allocates (messages) and is not real time. A walk of
-//! the paper's 12 s path takes about a millisecond (docs/SAFETY.md).
+//! the paper's path takes a few milliseconds (docs/SAFETY.md).
 
 use nalgebra::{SMatrix, SVector, Vector1, Vector2};
 use serde::{Deserialize, Serialize};
@@ -63,8 +64,13 @@ pub const SINGULARITY_MARGIN: f64 = 1.5;
 /// preset starts on its path, 0 m).
 pub const START_ERROR_FRACTION: f64 = 0.5;
 
-/// The walk's step, s: every millisecond of the run.
+/// The walk's step for the five-bar, s: every millisecond of the run.
 pub const WALK_STEP_S: f64 = 0.001;
+
+/// The walk's step for a URDF arm, s: every 5 ms (each sample solves the
+/// inverse kinematics by iteration; a 4 s period of the UR5's circle is
+/// 801 samples).
+pub const ARM_WALK_STEP_S: f64 = 0.005;
 
 /// Most samples of one walk; a longer horizon is walked with a coarser
 /// step (a 60 s horizon every 3 ms).
@@ -221,13 +227,22 @@ where
     let dq = at_rest.q_map * (e2t * desired.dr_pd);
     let frame = TaskFrame::<N, 1, P>::new(kinematics, q, &dq).ok()?;
     let ddq = frame.q_map * (e2t * desired.ddr_pd) + frame.q_map_dot * (e2t * desired.dr_pd);
-    let terms = nominal.terms(q, &dq, &frame.trig);
     let pressing = -(frame.j.transpose() * desired.lambda_d);
-    let u = terms.mass * ddq + terms.coriolis * dq + terms.gravity + pressing;
+    // `C^ q'` as one product where the model offers it (a serial chain's
+    // Newton-Euler pass), else from the matrix (the five-bar).
+    let (mass, coriolis_dq, gravity) = match nominal.product_terms(q, &dq, &dq, &frame.trig) {
+        Some(t) => (t.mass, t.coriolis_times_v, t.gravity),
+        None => {
+            let t = nominal.terms(q, &dq, &frame.trig);
+            (t.mass, t.coriolis * dq, t.gravity)
+        }
+    };
+    let u = mass * ddq + coriolis_dq + gravity + pressing;
     Some((u, pressing, frame.det_jq.abs()))
 }
 
-/// Walks `motion` over `[0, horizon_s]` from the robot's start `q_start`
+/// Walks `motion` over `[0, horizon_s]` every `step_s` (coarser past
+/// [`MAX_WALK_SAMPLES`]) from the robot's start `q_start`
 /// (at rest): the start error first, then at every sample the inverse
 /// kinematics (`ik(previous q, r_pd)`, seeded from the last sample's
 /// solution, so that the walk follows one branch), the singularity margin
@@ -241,6 +256,7 @@ pub fn walk<D, K, T, I, const N: usize, const P: usize>(
     mut ik: I,
     q_start: &SVector<f64, N>,
     horizon_s: f64,
+    step_s: f64,
     limits: &Limits,
 ) -> Result<PathWalk, PathFault>
 where
@@ -263,7 +279,7 @@ where
     } else {
         0.0
     };
-    let step_s = WALK_STEP_S.max(horizon_s / MAX_WALK_SAMPLES as f64);
+    let step_s = step_s.max(horizon_s / MAX_WALK_SAMPLES as f64);
     let samples = (horizon_s / step_s).ceil() as usize + 1;
     let det_bound = SINGULARITY_MARGIN * limits.min_jacobian_det;
     let mut q = *q_start;
@@ -582,6 +598,7 @@ pub fn five_bar(
         |_: &Vector2<f64>, r| robot.inverse_kinematics_on_constraint(r),
         &q0,
         horizon_s(trajectory, run.duration_s),
+        WALK_STEP_S,
         &limits,
     )
     .map_err(|f| refusal(&f, trajectory, &start, true))?;
@@ -626,6 +643,7 @@ pub fn arm<const N: usize, const P: usize>(
         |seed: &SVector<f64, N>, r| arm.inverse_kinematics_from(seed, r),
         &home,
         horizon_s(trajectory, run.duration_s),
+        ARM_WALK_STEP_S,
         &limits,
     )
     .map_err(|f| refusal(&f, trajectory, "the home pose, robot.home_q_rad", false))?;
@@ -666,6 +684,7 @@ mod tests {
             |_: &Vector2<f64>, r| k.inverse_kinematics_on_constraint(r),
             &q0,
             horizon_s(t, duration_s),
+            WALK_STEP_S,
             &limits(),
         )
     }
