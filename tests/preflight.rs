@@ -362,3 +362,58 @@ fn a_mutated_configuration_is_refused_naming_a_key_or_accepted_never_a_panic() {
         assert!(err.contains("config"), "{what}{err}");
     }
 }
+
+#[test]
+fn torque_arms_and_waypoints_are_walked_too() {
+    let scratch = Scratch::new(&instance("more"));
+    let layered = |preset: &str, name: &str, text: &str| {
+        let path = scratch.write(name, text);
+        Config::layered(preset, Some(Path::new(&path)))
+    };
+    // A path too fast for the plant's 50 N m: refused, naming the first
+    // time over the limit and the override; with it, a warning.
+    let fast = "[trajectory]\nfrequency_hz = 3.0\n";
+    let err = layered("tuned-case1", "fast.toml", fast)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("`trajectory.frequency_hz` = 3")
+            && err.contains("over plant.torque_limit_nm = 50 N m")
+            && err.contains("controller.torque_preflight = \"warn\""),
+        "{err}"
+    );
+    let warned = layered(
+        "tuned-case1",
+        "warned.toml",
+        &format!("{fast}[controller]\ntorque_preflight = \"warn\"\n"),
+    )
+    .expect("the override runs it");
+    let warnings = warned.preflight_warnings();
+    assert!(
+        warnings.iter().any(|w| w.contains("running anyway")),
+        "{warnings:?}"
+    );
+    // A URDF arm's circle too wide for the UR5 on its table.
+    let err = layered(
+        "ur5-table",
+        "wide.toml",
+        "[trajectory]\namplitude_m = 0.6\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("`trajectory.amplitude_m` = 0.6")
+            && err.contains("singularity guard's margin"),
+        "{err}"
+    );
+    // Waypoints that run off the reachable wall (0.847 m at most).
+    let csv = scratch.write("far.csv", "t_s,r_pd_m\n0.0,0.35\n1.0,0.95\n");
+    let err = layered(
+        "tuned-case1",
+        "waypoints.toml",
+        &format!("[trajectory]\nwaypoints_csv = \"{csv}\"\n"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("`trajectory.waypoints_csv`"), "{err}");
+}

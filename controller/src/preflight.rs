@@ -126,6 +126,9 @@ pub struct PathWalk {
     pub min_det: (f64, f64),
     /// The nominal model's largest torque along the path.
     pub peak: TorquePeak,
+    /// The first sample whose torque is over `Limits::torque_limit_nm`,
+    /// if any.
+    pub first_over: Option<TorquePeak>,
     /// How far the path starts from the robot's start, m (largest
     /// coordinate).
     pub start_error_m: f64,
@@ -285,6 +288,7 @@ where
     let mut q = *q_start;
     let mut min_det = (f64::INFINITY, 0.0);
     let mut peak = TorquePeak::default();
+    let mut first_over = None;
     for k in 0..samples {
         let t_s = (k as f64 * step_s).min(horizon_s);
         let desired = motion.at(t_s);
@@ -313,13 +317,19 @@ where
             min_det = (det, t_s);
         }
         let joint = u.iamax();
-        if u[joint].abs() > peak.torque_nm || !u[joint].is_finite() {
-            peak = TorquePeak {
-                torque_nm: u[joint].abs(),
-                joint,
-                at_s: t_s,
-                force_part_nm: pressing[joint].abs(),
-            };
+        let here = TorquePeak {
+            torque_nm: u[joint].abs(),
+            joint,
+            at_s: t_s,
+            force_part_nm: pressing[joint].abs(),
+        };
+        if here.torque_nm > peak.torque_nm || !here.torque_nm.is_finite() {
+            peak = here;
+        }
+        if first_over.is_none()
+            && (here.torque_nm.is_nan() || here.torque_nm > limits.torque_limit_nm)
+        {
+            first_over = Some(here);
         }
     }
     Ok(PathWalk {
@@ -327,6 +337,7 @@ where
         horizon_s,
         min_det,
         peak,
+        first_over,
         start_error_m,
     })
 }
@@ -437,7 +448,7 @@ pub fn refusal(
                 key,
                 value,
                 expected: format!(
-                    "takes the desired path off the reachable surface at t = {at_s} s \
+                    "takes the desired path off the reachable surface at t = {at_s:.3} s \
                      (r_pd = {r_pd}: no configuration on the surface reaches it)"
                 ),
             }
@@ -453,7 +464,7 @@ pub fn refusal(
                 key,
                 value,
                 expected: format!(
-                    "takes the desired path within the singularity guard's margin at t = {at_s} s \
+                    "takes the desired path within the singularity guard's margin at t = {at_s:.3} s \
                      (r_pd = {r_pd}: |det [J; P]| = {det:.4}, below {SINGULARITY_MARGIN} x \
                      controller.min_jacobian_det = {bound:.4})"
                 ),
@@ -482,16 +493,17 @@ pub fn check_torque(
     let limit = limits.torque_limit_nm;
     let over = format!("over plant.torque_limit_nm = {limit} N m");
     let mut warnings = Vec::new();
-    let p = &walk.peak;
-    if p.torque_nm.is_nan() || p.torque_nm > limit {
+    if let Some(p) = &walk.first_over {
         let (key, value) = torque_key(trajectory, p.force_part_nm > 0.5 * p.torque_nm);
         let what = format!(
-            "asks the nominal model for |tau_{}| = {:.1} N m at t = {} s on the path \
-             ({:.1} N m of it pressing on the surface)",
+            "asks the nominal model for |tau_{}| = {:.1} N m at t = {:.3} s on the path \
+             ({:.1} N m of it pressing on the surface; at most {:.1} N m, at t = {:.3} s)",
             p.joint + 1,
             p.torque_nm,
             p.at_s,
-            p.force_part_nm
+            p.force_part_nm,
+            walk.peak.torque_nm,
+            walk.peak.at_s
         );
         match limits.torque {
             TorquePreflight::Warn => warnings.push(format!(
