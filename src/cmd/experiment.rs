@@ -96,16 +96,21 @@ pub(crate) struct ExperimentArgs {
 }
 
 impl ExperimentArgs {
-    /// The experiment; a bad one is a usage failure (exit status 2).
+    /// The experiment; a bad one (its pre-flight included) is a usage
+    /// failure (exit status 2). The pre-flight's warnings are printed.
     fn config(&self) -> Result<Config, Failure> {
-        Config::experiment(
+        let config = Config::experiment(
             &self.preset,
             self.config.as_deref(),
             self.duration,
             self.no_nn,
             self.from,
         )
-        .map_err(|e| Failure::Usage(e.to_string()))
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+        for warning in config.preflight_warnings() {
+            eprintln!("nncomp: warning: {warning}");
+        }
+        Ok(config)
     }
 }
 
