@@ -175,6 +175,15 @@ fn armed_allocations(side: Side, mode: Mode, warm_up: bool, instance: &str) -> C
             c.trajectory.force_steps = vec![[1.0, 0.0], [1.6, 10.0]];
             c
         }
+        Side::MockDroppingReads => {
+            // The controller above the plant's 50 N m and patient with
+            // refusals, so that the plant's refusal path runs as well (a
+            // controller clipping at the plant's limit is never refused).
+            let mut c = Config::preset("tuned-case1").expect("preset");
+            c.controller.torque_limit_nm = 1000.0;
+            c.controller.refusals_to_fault = 100_000;
+            c
+        }
         _ => Config::preset("tuned-case1").expect("preset"),
     };
     let ur5 = nncomp::arm_loop::ur5_on_a_table(
