@@ -136,7 +136,7 @@ fn look_up_iceoryx2_config() {
     let _ = iceoryx2_config();
 }
 
-/// iceoryx2's global config, looked up as [`node`] does (without the "No
+/// iceoryx2's global config, looked up as `node` does (without the "No
 /// config file was loaded" warning): for code that lists nodes without
 /// creating one (`nncomp list`).
 pub fn iceoryx2_config() -> &'static iceoryx2::config::Config {
