@@ -24,7 +24,7 @@ use nncomp_controller::build;
 use nncomp_controller::control_law::{ControlOutput, Measurement};
 use nncomp_controller::cycle_law::ArmCycle;
 use nncomp_controller::phases::Phase;
-use nncomp_controller::preflight::{self, Preflight};
+use nncomp_controller::preflight::Preflight;
 use nncomp_controller::settings::ControllerConfig;
 use nncomp_controller::tracking::{Record, Run, Summary, Tracker};
 use nncomp_core::arm_setup::{check_arm, with_arm, ArmVisitor};
@@ -374,29 +374,16 @@ pub fn validate_urdf_config(config: &Config) -> Result<(), ConfigError> {
 }
 
 /// The pre-flight of a `[robot] model = "urdf"` configuration
-/// (`nncomp_controller::preflight::arm`), on the arm at its joint count.
+/// (`nncomp_controller::cli::preflight_urdf`, the controller daemon's).
 pub fn preflight_urdf(config: &Config) -> Result<Preflight, ConfigError> {
-    /// Walks the path on the arm.
-    struct Walk<'a>(&'a Config);
-    impl ArmVisitor for Walk<'_> {
-        type Output = Result<Preflight, ConfigError>;
-        fn visit<const N: usize, const P: usize>(
-            self,
-            arm: ConstrainedArm<N, P>,
-            description: &ChainDescription,
-        ) -> Self::Output {
-            let c = self.0;
-            preflight::arm(
-                &c.controller,
-                &description.with_inertia_scaled(c.controller.nominal_inertia_scale),
-                arm,
-                &c.run,
-                &c.trajectory,
-                &c.plant_side(),
-            )
-        }
-    }
-    with_arm(&config.robot, &config.surface, Walk(config))?.0
+    nncomp_controller::cli::preflight_urdf(
+        &config.robot,
+        &config.surface,
+        &config.controller,
+        &config.run,
+        &config.trajectory,
+        &config.plant_side(),
+    )
 }
 
 /// `nncomp sim` for a `[robot] model = "urdf"` configuration: the arm in

@@ -180,29 +180,14 @@ impl ControllerFile {
                 &self.trajectory,
                 &self.plant_side(),
             ),
-            RobotModel::Urdf => {
-                /// Walks the path on the arm.
-                struct Walk<'a>(&'a ControllerFile);
-                impl ArmVisitor for Walk<'_> {
-                    type Output = Result<Preflight, ConfigError>;
-                    fn visit<const N: usize, const P: usize>(
-                        self,
-                        arm: ConstrainedArm<N, P>,
-                        description: &ChainDescription,
-                    ) -> Self::Output {
-                        let c = self.0;
-                        preflight::arm(
-                            &c.controller,
-                            &description.with_inertia_scaled(c.controller.nominal_inertia_scale),
-                            arm,
-                            &c.run,
-                            &c.trajectory,
-                            &c.plant_side(),
-                        )
-                    }
-                }
-                with_arm(&self.robot, &self.surface, Walk(self))?.0
-            }
+            RobotModel::Urdf => preflight_urdf(
+                &self.robot,
+                &self.surface,
+                &self.controller,
+                &self.run,
+                &self.trajectory,
+                &self.plant_side(),
+            ),
         }
     }
 }
@@ -455,4 +440,50 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
     } else {
         ExitCode::from(1)
     }
+}
+
+/// The pre-flight of a `[robot] model = "urdf"` experiment
+/// (`crate::preflight::arm`): the arm of `robot` on `surface` at its joint
+/// count, with the nominal model the controller builds from it (the
+/// URDF's inertia times `controller.nominal_inertia_scale`). The
+/// controller daemon and `nncomp sim`/`run` both call it. Set-up only.
+pub fn preflight_urdf(
+    robot: &RobotConfig,
+    surface: &SurfaceConfig,
+    controller: &ControllerConfig,
+    run: &RunConfig,
+    trajectory: &SineTrajectory,
+    plant: &PlantSide,
+) -> Result<Preflight, ConfigError> {
+    /// Walks the path on the arm.
+    struct Walk<'a> {
+        controller: &'a ControllerConfig,
+        run: &'a RunConfig,
+        trajectory: &'a SineTrajectory,
+        plant: &'a PlantSide,
+    }
+    impl ArmVisitor for Walk<'_> {
+        type Output = Result<Preflight, ConfigError>;
+        fn visit<const N: usize, const P: usize>(
+            self,
+            arm: ConstrainedArm<N, P>,
+            description: &ChainDescription,
+        ) -> Self::Output {
+            preflight::arm(
+                self.controller,
+                &description.with_inertia_scaled(self.controller.nominal_inertia_scale),
+                arm,
+                self.run,
+                self.trajectory,
+                self.plant,
+            )
+        }
+    }
+    let walk = Walk {
+        controller,
+        run,
+        trajectory,
+        plant,
+    };
+    with_arm(robot, surface, walk)?.0
 }
