@@ -96,8 +96,11 @@ pub struct Limits {
     pub min_jacobian_det: f64,
     /// `controller.max_position_error_m`.
     pub max_position_error_m: f64,
-    /// `plant.torque_limit_nm`.
+    /// The smaller of `plant.torque_limit_nm` (what the plant accepts)
+    /// and `controller.torque_limit_nm` (where the law clips).
     pub torque_limit_nm: f64,
+    /// Which of the two keys that is.
+    pub torque_limit_key: &'static str,
     /// `controller.torque_preflight`.
     pub torque: TorquePreflight,
 }
@@ -403,7 +406,11 @@ fn path_key(t: &SineTrajectory, at_s: f64, has_offset: bool) -> (&'static str, S
 /// The `[trajectory]` key behind a torque: the force's when pressing is
 /// the larger part of it, else the path's speed (its frequency or its
 /// waypoints); a path that does not move over the limit names the limit.
-fn torque_key(t: &SineTrajectory, pressing_dominates: bool) -> (&'static str, String) {
+fn torque_key(
+    t: &SineTrajectory,
+    pressing_dominates: bool,
+    limit_key: &'static str,
+) -> (&'static str, String) {
     if pressing_dominates {
         match t.force_profile {
             ForceProfile::Steps => ("trajectory.force_steps", format!("{:?}", t.force_steps)),
@@ -414,7 +421,7 @@ fn torque_key(t: &SineTrajectory, pressing_dominates: bool) -> (&'static str, St
     } else if t.frequency_hz > 0.0 && t.amplitude_m > 0.0 {
         ("trajectory.frequency_hz", t.frequency_hz.to_string())
     } else {
-        ("plant.torque_limit_nm", String::new())
+        (limit_key, String::new())
     }
 }
 
@@ -491,10 +498,14 @@ pub fn check_torque(
     limits: &Limits,
 ) -> Result<Vec<String>, ConfigError> {
     let limit = limits.torque_limit_nm;
-    let over = format!("over plant.torque_limit_nm = {limit} N m");
+    let over = format!("over {} = {limit} N m", limits.torque_limit_key);
     let mut warnings = Vec::new();
     if let Some(p) = &walk.first_over {
-        let (key, value) = torque_key(trajectory, p.force_part_nm > 0.5 * p.torque_nm);
+        let (key, value) = torque_key(
+            trajectory,
+            p.force_part_nm > 0.5 * p.torque_nm,
+            limits.torque_limit_key,
+        );
         let what = format!(
             "asks the nominal model for |tau_{}| = {:.1} N m at t = {:.3} s on the path \
              ({:.1} N m of it pressing on the surface; at most {:.1} N m, at t = {:.3} s)",
@@ -524,7 +535,7 @@ pub fn check_torque(
     }
     let (first_nm, first_joint) = first_cycle;
     if first_nm.is_nan() || first_nm > limit {
-        let (key, value) = torque_key(trajectory, false);
+        let (key, value) = torque_key(trajectory, false, limits.torque_limit_key);
         warnings.push(format!(
             "`{key}` = {value} makes the law command |tau_{}| = {first_nm:.1} N m in its first \
              cycle, from rest at the start (the path starts moving at once), {over}: the plant \
@@ -560,12 +571,19 @@ pub struct Preflight {
     pub warnings: Vec<String>,
 }
 
-/// The limits of `c` against `plant`.
+/// The limits of `c` against `plant`: the torque bound is the smaller of
+/// the plant's and the controller's own.
 fn limits_of(c: &ControllerConfig, plant: &PlantSide) -> Limits {
+    let (torque_limit_nm, torque_limit_key) = if c.torque_limit_nm < plant.torque_limit_nm {
+        (c.torque_limit_nm, "controller.torque_limit_nm")
+    } else {
+        (plant.torque_limit_nm, "plant.torque_limit_nm")
+    };
     Limits {
         min_jacobian_det: c.min_jacobian_det,
         max_position_error_m: c.max_position_error_m,
-        torque_limit_nm: plant.torque_limit_nm,
+        torque_limit_nm,
+        torque_limit_key,
         torque: c.torque_preflight,
     }
 }
@@ -675,11 +693,36 @@ mod tests {
     use super::*;
     use nncomp_core::model::five_bar::FiveBarDynamics;
 
+    #[test]
+    fn the_torque_bound_is_the_smaller_of_the_plants_and_the_controllers_limit() {
+        let plant = PlantSide {
+            initial_position_m: 0.35,
+            torque_limit_nm: 50.0,
+            off_surface: false,
+        };
+        let mut c = crate::settings::ControllerConfig {
+            torque_limit_nm: 20.0,
+            ..Default::default()
+        };
+        let l = limits_of(&c, &plant);
+        assert_eq!(
+            (l.torque_limit_nm, l.torque_limit_key),
+            (20.0, "controller.torque_limit_nm")
+        );
+        c.torque_limit_nm = 80.0;
+        let l = limits_of(&c, &plant);
+        assert_eq!(
+            (l.torque_limit_nm, l.torque_limit_key),
+            (50.0, "plant.torque_limit_nm")
+        );
+    }
+
     fn limits() -> Limits {
         Limits {
             min_jacobian_det: 0.02,
             max_position_error_m: 0.5,
             torque_limit_nm: 50.0,
+            torque_limit_key: "plant.torque_limit_nm",
             torque: TorquePreflight::Refuse,
         }
     }
