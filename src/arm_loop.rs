@@ -333,7 +333,9 @@ impl ArmVisitor for RunArm<'_> {
         let c = self.config;
         let mut lp = ArmLoop::new(
             arm,
-            &description.with_inertia_scaled(c.controller.nominal_inertia_scale),
+            &c.controller
+                .nominal_chain(description)
+                .map_err(|e| e.to_string())?,
             &c.controller,
             &c.run,
             &c.plant.arm_params(),

@@ -316,7 +316,10 @@ impl ArmVisitor for RunArm<'_> {
         description: &ChainDescription,
     ) -> Self::Output {
         let c = self.config;
-        let nominal = description.with_inertia_scaled(c.controller.nominal_inertia_scale);
+        let nominal = c
+            .controller
+            .nominal_chain(description)
+            .map_err(|e| e.to_string())?;
         let law = build::arm_cycle(&c.controller, &nominal, arm, &c.run, &c.trajectory)
             .map_err(|e| e.to_string())?;
         let controller = ControllerLoop::new(&c.run, law, self.ports, self.settings);
@@ -445,7 +448,8 @@ pub fn controller_main(args: ControllerArgs) -> ExitCode {
 /// The pre-flight of a `[robot] model = "urdf"` experiment
 /// (`crate::preflight::arm`): the arm of `robot` on `surface` at its joint
 /// count, with the nominal model the controller builds from it (the
-/// URDF's inertia times `controller.nominal_inertia_scale`). The
+/// URDF's inertia times `controller.nominal_inertia_scale`, the bodies of
+/// `controller.nominal_links` in place). The
 /// controller daemon and `nncomp sim`/`run` both call it. Set-up only.
 pub fn preflight_urdf(
     robot: &RobotConfig,
@@ -471,7 +475,7 @@ pub fn preflight_urdf(
         ) -> Self::Output {
             preflight::arm(
                 self.controller,
-                &description.with_inertia_scaled(self.controller.nominal_inertia_scale),
+                &self.controller.nominal_chain(description)?,
                 arm,
                 self.run,
                 self.trajectory,

@@ -7,6 +7,7 @@
 //! build            [controller] -> the five-bar's control law
 //! tracking         error statistics of a run, constant space
 //! filters          measurement low-pass, torque-rate limit, anti-windup
+//! nominal_arm      a URDF arm's nominal bodies: scaled, or identified ([controller.nominal_links])
 //! plausibility     which measurements the controller refuses to use
 //! preflight        the desired path walked at load: reach, singularity, start, torque
 //! controller_loop  lockstep and real-time loops over the transport
@@ -24,6 +25,7 @@ pub mod control_law;
 pub mod controller_loop;
 pub mod cycle_law;
 pub mod filters;
+pub mod nominal_arm;
 pub mod phases;
 pub mod plausibility;
 pub mod preflight;

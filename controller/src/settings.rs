@@ -3,6 +3,8 @@
 //! 38-41, the loop's supervision and real-time settings), its validation,
 //! and the enums the loop is configured with.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use nncomp_core::model::five_bar::FiveBarDynamics;
@@ -13,6 +15,7 @@ use nncomp_core::settings::{
 
 use crate::compensator::{Activation, WeightInit, MAX_HIDDEN, MAX_INPUTS};
 use crate::control_law::{ForceFeedthrough, NnInput, NnWiring, MAX_TAPS};
+use crate::nominal_arm::{nominal_chain, LinkInertia};
 use crate::phases::{OnContactLoss, PhaseSettings};
 use crate::plausibility::{PenetrationLimit, Plausibility};
 use crate::preflight::TorquePreflight;
@@ -83,6 +86,13 @@ pub struct ControllerConfig {
     pub force_feedthrough: ForceFeedthrough,
     /// Nominal dynamics `M^`, `C^`, `g^`. Default Case 1, eqs. (49)-(51).
     pub nominal: FiveBarDynamics,
+    /// A URDF arm's nominal bodies in place of the URDF's (times
+    /// `nominal_inertia_scale`), by the joint that moves each
+    /// (`[controller.nominal_links.<joint>]`: `mass_kg`, `com_m`,
+    /// `inertia_kg_m2`; `crate::nominal_arm`, what `nncomp identify`
+    /// writes). Default none.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub nominal_links: BTreeMap<String, LinkInertia>,
     /// The NN compensator.
     pub nn: NnConfig,
     /// Real-time mode: stale cycles in a row after which the plant is lost.
@@ -281,6 +291,18 @@ impl ContactConfig {
     }
 }
 
+impl ControllerConfig {
+    /// A URDF arm's nominal chain (`crate::nominal_arm`): `description`
+    /// times `nominal_inertia_scale`, the bodies of `nominal_links` in
+    /// place. Set-up only.
+    pub fn nominal_chain(
+        &self,
+        description: &nncomp_core::model::chain::ChainDescription,
+    ) -> Result<nncomp_core::model::chain::ChainDescription, ConfigError> {
+        nominal_chain(description, self.nominal_inertia_scale, &self.nominal_links)
+    }
+}
+
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
@@ -293,6 +315,7 @@ impl Default for ControllerConfig {
             k_fd: 0.0,
             force_feedthrough: ForceFeedthrough::Measured,
             nominal: FiveBarDynamics::NOMINAL_CASE1,
+            nominal_links: BTreeMap::new(),
             nn: NnConfig::default(),
             lost_after_cycles: 50,
             lockstep_timeout_s: 2.0,

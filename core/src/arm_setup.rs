@@ -207,6 +207,8 @@ pub fn check_arm(
         }
     }
     let ((), names) = with_arm(robot, surface, Build)?;
+    // One constraint (the surface's normal): N - 1 free coordinates.
+    trajectory.require_waypoint_columns(names.len() - 1)?;
     if trajectory.path == PathShape::Circle && names.len() < 6 {
         return Err(bad(
             "trajectory.path",

@@ -31,8 +31,9 @@ impl DesiredMotion<1> for SineTrajectory {
 ///   the start, counter-clockwise in the first two free coordinates,
 ///   `r_pd,1 = start_1 - a + a cos(2 pi f t)`, `r_pd,2 = start_2 + a sin(2
 ///   pi f t)`;
-/// - waypoints: the spline's value is the displacement from the start
-///   along the first free coordinate (`offset_m` is not read).
+/// - waypoints: each column's spline is the displacement from the start of
+///   one free coordinate, `r_pd_m` the first, `r_pd_2` the second and so
+///   on (`offset_m` is not read).
 ///
 /// Every other free coordinate (the orientation) is held at its start, and
 /// `lambda_d` is the force profile of the trajectory, positive pressing
@@ -64,6 +65,17 @@ impl<const P: usize> DesiredMotion<P> for PlaneMotion<P> {
             d.r_pd[0] += r;
             d.dr_pd[0] = dr;
             d.ddr_pd[0] = ddr;
+            for (i, spline) in t
+                .waypoints_more
+                .iter()
+                .enumerate()
+                .take(P.saturating_sub(1))
+            {
+                let (r, dr, ddr) = spline.eval(t_s);
+                d.r_pd[i + 1] += r;
+                d.dr_pd[i + 1] = dr;
+                d.ddr_pd[i + 1] = ddr;
+            }
             return d;
         }
         match t.path {

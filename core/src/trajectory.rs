@@ -51,6 +51,9 @@ pub enum PathShape {
     Circle,
 }
 
+/// Most position columns of a waypoints file (`r_pd_m` to `r_pd_8`).
+pub const MAX_WAYPOINT_COLUMNS: usize = 8;
+
 /// Most entries of `trajectory.force_steps`.
 pub const MAX_FORCE_STEPS: usize = 64;
 
@@ -87,13 +90,20 @@ pub struct SineTrajectory {
     /// A CSV file of waypoints (header `t_s,r_pd_m`) for the position
     /// instead of the sine: a natural cubic spline through them, position,
     /// velocity and acceleration continuous; held at the last waypoint
-    /// after it. A relative path is read from the directory of the
-    /// configuration file that names it. Default none.
+    /// after it. A URDF arm's file may have more columns, `r_pd_2` up to
+    /// `r_pd_P` (header `t_s,r_pd_m,r_pd_2,...`): the displacements of its
+    /// further free coordinates from the start (m in the surface's plane,
+    /// rad for the tool's orientation; docs/ROBOTS.md). A relative path is
+    /// read from the directory of the configuration file that names it.
+    /// Default none.
     pub waypoints_csv: Option<String>,
-    /// The spline of `waypoints_csv`, once loaded
+    /// The spline of `waypoints_csv`'s `r_pd_m`, once loaded
     /// ([`SineTrajectory::load_waypoints`]).
     #[serde(skip)]
     pub waypoints: Option<CubicSpline>,
+    /// The splines of its further columns, `r_pd_2` onwards.
+    #[serde(skip)]
+    pub waypoints_more: Vec<CubicSpline>,
 }
 
 impl Default for SineTrajectory {
@@ -111,6 +121,7 @@ impl Default for SineTrajectory {
             force_steps: Vec::new(),
             waypoints_csv: None,
             waypoints: None,
+            waypoints_more: Vec::new(),
         }
     }
 }
@@ -124,6 +135,29 @@ impl SineTrajectory {
             "\"circle\"",
             self.path == PathShape::Sine,
             "needs two in-plane coordinates (a spatial URDF arm); the five-bar runs along a line",
+        )?;
+        self.require_waypoint_columns(1)
+    }
+
+    /// Refuses a waypoints file with more position columns than the robot
+    /// has free coordinates (`free`: 1 for the five-bar, `P` for a URDF
+    /// arm).
+    pub fn require_waypoint_columns(&self, free: usize) -> Result<(), ConfigError> {
+        let columns = self.waypoint_coordinates();
+        check(
+            "trajectory.waypoints_csv",
+            format!("\"{}\"", self.waypoints_csv.as_deref().unwrap_or_default()),
+            columns <= free,
+            &format!(
+                "has {columns} position columns; this robot has {free} free coordinate{} \
+                 (r_pd_m{})",
+                if free == 1 { "" } else { "s" },
+                if free > 1 {
+                    format!(" to r_pd_{free}")
+                } else {
+                    String::new()
+                }
+            ),
         )
     }
 
@@ -214,6 +248,7 @@ impl SineTrajectory {
     pub fn load_waypoints(&mut self) -> Result<(), ConfigError> {
         let Some(path) = self.waypoints_csv.clone() else {
             self.waypoints = None;
+            self.waypoints_more.clear();
             return Ok(());
         };
         let bad = |why: String| ConfigError::OutOfRange {
@@ -227,28 +262,57 @@ impl SineTrajectory {
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty());
-        match lines.next() {
-            Some((_, header)) if header.trim() == "t_s,r_pd_m" => {}
-            _ => return Err(bad("must start with the header `t_s,r_pd_m`".into())),
+        let header: Vec<String> = match lines.next() {
+            Some((_, header)) => header.split(',').map(|f| f.trim().to_owned()).collect(),
+            None => Vec::new(),
+        };
+        let columns = header.len().saturating_sub(1);
+        let expected: Vec<String> = std::iter::once("t_s".to_owned())
+            .chain(std::iter::once("r_pd_m".to_owned()))
+            .chain((2..=columns).map(|k| format!("r_pd_{k}")))
+            .collect();
+        if columns == 0 || header != expected || columns > MAX_WAYPOINT_COLUMNS {
+            return Err(bad(format!(
+                "must start with the header `t_s,r_pd_m` (a URDF arm's file may go on with \
+                 `,r_pd_2` up to `,r_pd_{MAX_WAYPOINT_COLUMNS}`), found `{}`",
+                header.join(",")
+            )));
         }
-        let mut points = Vec::new();
+        let mut points: Vec<Vec<(f64, f64)>> = vec![Vec::new(); columns];
         for (i, line) in lines {
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let parsed = match fields.as_slice() {
-                [t, r] => t.parse::<f64>().ok().zip(r.parse::<f64>().ok()),
-                _ => None,
-            };
-            let point = parsed.ok_or_else(|| {
-                bad(format!(
-                    "line {}: expected `t_s,r_pd_m`, found `{line}`",
-                    i + 1
-                ))
-            })?;
-            points.push(point);
+            let fields: Vec<Option<f64>> = line
+                .split(',')
+                .map(|f| f.trim().parse::<f64>().ok())
+                .collect();
+            if fields.len() != columns + 1 || fields.iter().any(Option::is_none) {
+                return Err(bad(format!(
+                    "line {}: expected `{}`, found `{line}`",
+                    i + 1,
+                    header.join(",")
+                )));
+            }
+            let t = fields[0].unwrap_or_default();
+            for (c, v) in fields[1..].iter().enumerate() {
+                points[c].push((t, v.unwrap_or_default()));
+            }
         }
-        let spline = CubicSpline::new(&points).map_err(|e| bad(e.to_string()))?;
-        self.waypoints = Some(spline);
+        let mut splines = Vec::with_capacity(columns);
+        for (c, p) in points.iter().enumerate() {
+            splines.push(
+                CubicSpline::new(p).map_err(|e| bad(format!("column {}: {e}", expected[c + 1])))?,
+            );
+        }
+        self.waypoints_more = splines.split_off(1);
+        self.waypoints = splines.pop();
         Ok(())
+    }
+
+    /// Columns of the waypoints file past `r_pd_m`: the further free
+    /// coordinates it moves (0 without waypoints).
+    pub fn waypoint_coordinates(&self) -> usize {
+        self.waypoints
+            .as_ref()
+            .map_or(0, |_| 1 + self.waypoints_more.len())
     }
 
     /// The desired contact force at `t_s`, N.

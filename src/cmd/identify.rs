@@ -1,5 +1,5 @@
-//! `nncomp identify`: the five-bar's nominal model fitted from a running
-//! plant or bridge (docs/BRIDGE.md, "Is your device the model?").
+//! `nncomp identify`: the nominal model (the five-bar's coefficients, a
+//! URDF arm's bodies) fitted from a running plant or bridge (docs/BRIDGE.md, "Is your device the model?").
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,14 +33,22 @@ pub(crate) struct IdentifyArgs {
     /// Largest speed along the wall, m/s.
     #[arg(long, default_value_t = 0.3)]
     max_speed: f64,
+    /// A URDF arm: largest excursion of each tool angle from the start,
+    /// rad (0 holds the orientation).
+    #[arg(long, default_value_t = 0.3)]
+    range_rad: f64,
+    /// A URDF arm: largest rate of each tool angle, rad/s.
+    #[arg(long, default_value_t = 0.8)]
+    max_rate: f64,
     /// Cutoff of the zero-phase filter on angles and torques, Hz.
     #[arg(long, default_value_t = 10.0)]
     cutoff_hz: f64,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
-    /// Write the `[controller.nominal]` snippet to this file (only when
-    /// the fit is accepted).
+    /// Write the `[controller.nominal]` snippet (a URDF arm's
+    /// `[controller.nominal_links]`) to this file (only when the fit is
+    /// accepted).
     #[arg(long)]
     toml: Option<PathBuf>,
 }
@@ -63,6 +71,8 @@ pub(crate) fn identify(args: &IdentifyArgs) -> ExitCode {
         duration_s: args.duration,
         range_m: args.range_m,
         max_speed_m_s: args.max_speed,
+        range_rad: args.range_rad,
+        max_rate_rad_s: args.max_rate,
         cutoff_hz: args.cutoff_hz,
         scratch: std::env::temp_dir().join(format!("nncomp-identify-{}", std::process::id())),
     };
@@ -82,12 +92,9 @@ pub(crate) fn identify(args: &IdentifyArgs) -> ExitCode {
         println!("{}", found.to_json(&req));
     } else {
         print!("{}", found.to_toml(&req));
-        println!(
-            "# force check: predicted - measured {:.3} N RMS of {:.3} N",
-            found.fit.force_residual_rms_n, found.fit.force_rms_n
-        );
+        println!("{}", found.summary());
     }
-    match &found.refused {
+    match found.refused() {
         Some(reason) => {
             eprintln!("nncomp identify: refused: {reason}");
             ExitCode::FAILURE

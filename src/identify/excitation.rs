@@ -32,18 +32,33 @@ pub struct Multisine {
     pub centre_m: f64,
     /// `c` of `a_i = c / f_i`, m Hz.
     pub scale_m_hz: f64,
+    /// Every frequency times this (1 for the five-bar; a URDF arm's free
+    /// coordinates each have their own, [`COORDINATE_FACTORS`]).
+    pub frequency_factor: f64,
 }
+
+/// The frequency factors of a URDF arm's free coordinates, first to last:
+/// no two of the 20 frequencies they give coincide, so every coordinate
+/// moves independently of the others.
+pub const COORDINATE_FACTORS: [f64; 5] = [1.0, 1.19, 0.83, 1.41, 0.71];
 
 impl Multisine {
     /// The largest multisine within `range_m` of `centre_m` and under
     /// `max_speed_m_s` (bounds of the sum of the components).
     pub fn bounded(centre_m: f64, range_m: f64, max_speed_m_s: f64) -> Self {
+        Self::bounded_at(centre_m, range_m, max_speed_m_s, 1.0)
+    }
+
+    /// [`Self::bounded`] with every frequency times `factor` (a URDF arm's
+    /// further coordinates; in rad and rad/s for an orientation).
+    pub fn bounded_at(centre_m: f64, range_m: f64, max_speed_m_s: f64, factor: f64) -> Self {
         let n = FREQUENCIES_HZ.len() as f64;
         let by_speed = max_speed_m_s / (std::f64::consts::TAU * n);
-        let by_range = range_m / FREQUENCIES_HZ.iter().map(|f| 1.0 / f).sum::<f64>();
+        let by_range = range_m * factor / FREQUENCIES_HZ.iter().map(|f| 1.0 / f).sum::<f64>();
         Self {
             centre_m,
             scale_m_hz: by_speed.min(by_range),
+            frequency_factor: factor,
         }
     }
 
@@ -57,6 +72,7 @@ impl Multisine {
             .enumerate()
             .map(|(i, f)| {
                 let phase = -std::f64::consts::PI * (i * (i + 1)) as f64 / n;
+                let f = f * self.frequency_factor;
                 self.scale_m_hz / f * (std::f64::consts::TAU * f * t_s + phase).sin()
             })
             .sum();

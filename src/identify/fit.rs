@@ -28,6 +28,7 @@ use nalgebra::{DMatrix, DVector, Matrix1x4, Matrix2x4, Vector2};
 
 use crate::model::five_bar::FiveBarKinematics;
 use crate::model::ConstraintKinematics;
+use crate::wire::MAX_JOINTS;
 
 /// The fitted coefficients in the order of `[controller.nominal]`.
 pub const PARAMETERS: [&str; 4] = ["m11", "m22", "m12", "coriolis"];
@@ -38,10 +39,10 @@ pub const PARAMETERS: [&str; 4] = ["m11", "m22", "m12", "coriolis"];
 pub struct Sample {
     /// Plant time, s.
     pub t_s: f64,
-    /// Joint angles, rad.
-    pub q: Vector2<f64>,
+    /// Joint angles, rad (the first `joint_count` slots; a five-bar's two).
+    pub q: [f64; MAX_JOINTS],
     /// The torque applied from this state to the next, N m.
-    pub tau: Vector2<f64>,
+    pub tau: [f64; MAX_JOINTS],
     /// The measured contact force, N (positive pressing).
     pub lambda: f64,
 }
@@ -290,8 +291,8 @@ mod tests {
                 let tau = device(&b, &dq, &ddq) - j.transpose() * Vector1::new(10.0);
                 Sample {
                     t_s: t,
-                    q: q(t),
-                    tau,
+                    q: crate::wire::padded(q(t).into()),
+                    tau: crate::wire::padded(tau.into()),
                     lambda: 10.0,
                 }
             })

@@ -1,13 +1,15 @@
-//! `nncomp identify`: the five-bar's model from the robot itself. It
-//! drives the robot through its bridge along an exciting motion on the
-//! wall ([`excitation`]) with the real controller (`nncomp-controller`,
-//! the configuration's law without the NN, so with every safety of a
-//! run), records the joint states and the commands the plant applied
-//! from the instance's services, and fits the four coefficients of the
-//! controller's nominal model by least squares ([`fit`]). A fit that is
-//! ill-conditioned, or whose residual says the five-bar's model does not
-//! describe the device, is refused with the reason.
+//! `nncomp identify`: the controller's nominal model from the robot
+//! itself. It drives the robot through its bridge along an exciting motion
+//! on the surface ([`excitation`]) with the real controller
+//! (`nncomp-controller`, the configuration's law without the NN, so with
+//! every safety of a run), records the joint states and the commands the
+//! plant applied from the instance's services, and fits the model by least
+//! squares: the five-bar's four coefficients ([`fit`]), or a URDF arm's
+//! base parameters and from them its bodies ([`arm`]). A fit that is
+//! ill-conditioned, or whose residual says the model does not describe the
+//! device, is refused with the reason.
 
+pub mod arm;
 pub mod excitation;
 pub mod fit;
 
@@ -17,7 +19,6 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use nalgebra::Vector2;
 use serde_json::{json, Value};
 
 use crate::experiment::Config;
@@ -45,6 +46,11 @@ pub struct IdentifyRequest {
     pub range_m: f64,
     /// Largest speed along the wall, m/s.
     pub max_speed_m_s: f64,
+    /// A URDF arm: largest excursion of each tool angle from the start,
+    /// rad.
+    pub range_rad: f64,
+    /// A URDF arm: largest rate of each tool angle, rad/s.
+    pub max_rate_rad_s: f64,
     /// Cutoff of the fit's zero-phase filter, Hz.
     pub cutoff_hz: f64,
     /// A scratch directory for the motion's files.
@@ -142,6 +148,8 @@ fn drive_config(config: &Config, csv: &Path, duration_s: f64) -> Config {
     let mut c = config.clone();
     c.trajectory.waypoints_csv = Some(csv.display().to_string());
     c.trajectory.waypoints = None;
+    // The waypoints replace the sine (a circle takes none).
+    c.trajectory.path = crate::trajectory::PathShape::Sine;
     c.controller.nn.enabled = false;
     c.run.duration_s = duration_s;
     c
@@ -164,17 +172,55 @@ impl std::fmt::Display for IdentifyError {
     }
 }
 
-/// Runs the identification against the plant of `req.instance`.
-pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identified, IdentifyError> {
-    let setup = |e: String| IdentifyError::Setup(e);
-    let config =
-        Config::layered(&req.preset, req.config.as_deref()).map_err(|e| setup(e.to_string()))?;
-    if config.robot.model != RobotModel::FiveBar {
-        return Err(setup(format!(
-            "nncomp identify fits the five-bar's model ([controller.nominal]); robot.model = {:?} is not one yet",
-            config.robot.model
-        )));
+/// What a run of `nncomp identify` found: the five-bar's coefficients or
+/// a URDF arm's bodies.
+#[derive(Debug, Clone)]
+pub enum Found {
+    /// `[controller.nominal]`.
+    FiveBar(Identified),
+    /// `[controller.nominal_links]`.
+    Arm(arm::ArmIdentified),
+}
+
+impl Found {
+    /// The `--json` object.
+    pub fn to_json(&self, req: &IdentifyRequest) -> Value {
+        match self {
+            Self::FiveBar(f) => f.to_json(req),
+            Self::Arm(f) => f.to_json(req),
+        }
     }
+
+    /// The TOML snippet.
+    pub fn to_toml(&self, req: &IdentifyRequest) -> String {
+        match self {
+            Self::FiveBar(f) => f.to_toml(req),
+            Self::Arm(f) => f.to_toml(req),
+        }
+    }
+
+    /// Why the fit is not to be used, if it is not.
+    pub fn refused(&self) -> Option<&str> {
+        match self {
+            Self::FiveBar(f) => f.refused.as_deref(),
+            Self::Arm(f) => f.refused.as_deref(),
+        }
+    }
+
+    /// One line for the terminal after the snippet.
+    pub fn summary(&self) -> String {
+        match self {
+            Self::FiveBar(f) => format!(
+                "# force check: predicted - measured {:.3} N RMS of {:.3} N",
+                f.fit.force_residual_rms_n, f.fit.force_rms_n
+            ),
+            Self::Arm(f) => f.summary(),
+        }
+    }
+}
+
+/// Checks the request's bounds against `config`.
+fn check_request(req: &IdentifyRequest, config: &Config) -> Result<(), IdentifyError> {
     for (name, value, ok) in [
         (
             "--duration",
@@ -192,43 +238,72 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identified, 
             req.max_speed_m_s > 0.0 && req.max_speed_m_s <= 2.0,
         ),
         (
+            "--range-rad",
+            req.range_rad,
+            req.range_rad >= 0.0 && req.range_rad <= 1.0,
+        ),
+        (
+            "--max-rate",
+            req.max_rate_rad_s,
+            req.max_rate_rad_s > 0.0 && req.max_rate_rad_s <= 5.0,
+        ),
+        (
             "--cutoff-hz",
             req.cutoff_hz,
             req.cutoff_hz > 0.0 && req.cutoff_hz < 0.25 / config.run.sample_period_s,
         ),
     ] {
         if !ok {
-            return Err(setup(format!(
+            return Err(IdentifyError::Setup(format!(
                 "{name} = {value} is out of range (--duration [4, 600] s, --range-m (0, 0.5] m, \
-                 --max-speed (0, 2] m/s, --cutoff-hz (0, 1/(4T)))"
+                 --max-speed (0, 2] m/s, --range-rad [0, 1] rad, --max-rate (0, 5] rad/s, \
+                 --cutoff-hz (0, 1/(4T)))"
             )));
         }
     }
-    let kinematics = config.kinematics();
-    let motion = Multisine::bounded(
-        config.plant.initial_position_m,
-        req.range_m,
-        req.max_speed_m_s,
-    );
-    let nominal_torque_nm = excitation::check(
-        &motion,
-        req.duration_s,
-        &kinematics,
-        &config.controller.nominal,
-        config.trajectory.force_n,
-        config.plant.torque_limit_nm,
-    )
-    .map_err(|e| setup(e.to_string()))?;
-    let run = |e: String| IdentifyError::Run(e);
+    Ok(())
+}
 
+/// Runs the identification against the plant of `req.instance`: the
+/// five-bar's coefficients, or a URDF arm's bodies ([`arm`]).
+pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Found, IdentifyError> {
+    let config = Config::layered(&req.preset, req.config.as_deref())
+        .map_err(|e| IdentifyError::Setup(e.to_string()))?;
+    check_request(req, &config)?;
+    match config.robot.model {
+        RobotModel::FiveBar => identify_five_bar(req, &config, stop).map(Found::FiveBar),
+        RobotModel::Urdf => arm::identify_arm(req, &config, stop).map(Found::Arm),
+    }
+}
+
+/// Writes the motion's waypoints into the scratch directory; gives the
+/// run's configuration (the user's, the waypoints, no NN, the motion's
+/// length) and the waypoints' path.
+fn write_motion(
+    req: &IdentifyRequest,
+    config: &Config,
+    waypoints: &str,
+) -> Result<(Config, PathBuf), IdentifyError> {
+    let run = |e: String| IdentifyError::Run(e);
     std::fs::create_dir_all(&req.scratch)
         .map_err(|e| run(format!("{}: {e}", req.scratch.display())))?;
     let csv = req.scratch.join("identify-motion.csv");
-    std::fs::write(&csv, motion.waypoints_csv(req.duration_s + 1.0))
-        .map_err(|e| run(format!("{}: {e}", csv.display())))?;
-    let drive = drive_config(&config, &csv, req.duration_s);
+    std::fs::write(&csv, waypoints).map_err(|e| run(format!("{}: {e}", csv.display())))?;
+    Ok((drive_config(config, &csv, req.duration_s), csv))
+}
+
+/// Runs `nncomp-controller` on `drive` against the plant of
+/// `req.instance`, recording the joint states and the commands from the
+/// instance's services; fails when the run stops early.
+fn drive(
+    req: &IdentifyRequest,
+    config: &Config,
+    drive: &Config,
+    stop: &AtomicBool,
+) -> Result<(Vec<JointState>, Vec<TorqueCommand>), IdentifyError> {
+    let run = |e: String| IdentifyError::Run(e);
     let overlay = req.scratch.join("identify.toml");
-    let text = toml::to_string(&drive).map_err(|e| run(format!("the run's configuration: {e}")))?;
+    let text = toml::to_string(drive).map_err(|e| run(format!("the run's configuration: {e}")))?;
     std::fs::write(&overlay, text).map_err(|e| run(format!("{}: {e}", overlay.display())))?;
 
     let ports =
@@ -283,7 +358,34 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identified, 
             states.len()
         )));
     }
+    Ok((states, commands))
+}
 
+/// The five-bar's identification.
+fn identify_five_bar(
+    req: &IdentifyRequest,
+    config: &Config,
+    stop: &AtomicBool,
+) -> Result<Identified, IdentifyError> {
+    let setup = |e: String| IdentifyError::Setup(e);
+    let run = |e: String| IdentifyError::Run(e);
+    let kinematics = config.kinematics();
+    let motion = Multisine::bounded(
+        config.plant.initial_position_m,
+        req.range_m,
+        req.max_speed_m_s,
+    );
+    let nominal_torque_nm = excitation::check(
+        &motion,
+        req.duration_s,
+        &kinematics,
+        &config.controller.nominal,
+        config.trajectory.force_n,
+        config.plant.torque_limit_nm,
+    )
+    .map_err(|e| setup(e.to_string()))?;
+    let (drive_config, _) = write_motion(req, config, &motion.waypoints_csv(req.duration_s + 1.0))?;
+    let (states, commands) = drive(req, config, &drive_config, stop)?;
     let (segments, unusable) = segments(&states, &commands);
     let samples = segments.iter().map(Vec::len).sum();
     let settings = FitSettings {
@@ -402,8 +504,8 @@ pub fn segments(states: &[JointState], commands: &[TorqueCommand]) -> (Vec<Vec<S
         match usable {
             Some(c) => current.push(Sample {
                 t_s: now.time_s,
-                q: Vector2::new(now.q_rad[0], now.q_rad[1]),
-                tau: Vector2::new(c.torque_nm[0], c.torque_nm[1]),
+                q: now.q_rad,
+                tau: c.torque_nm,
                 lambda: now.contact_force_n,
             }),
             None => {

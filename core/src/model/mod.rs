@@ -16,6 +16,7 @@
 //! spatial    6D vectors, placements and inertias (Featherstone 2008, ch. 2)
 //! chain      SerialChain<N>: a serial arm's kinematics; AnyChain picks N at load
 //! dynamics   its mass matrix (CRBA) and inverse dynamics (RNEA)
+//! regressor  the dynamics linear in the bodies' inertial parameters; base parameters
 //! constrained_arm  a chain pressing its tool on a plane: Phi, Psi, J, P, rates, IK (eqs. 2-9)
 //! surface    the plane pressed on ([surface]) and the force's sign rule
 //! urdf       (feature `urdf`) the chain from a URDF file
@@ -25,6 +26,7 @@ pub mod chain;
 pub mod constrained_arm;
 pub mod dynamics;
 pub mod five_bar;
+pub mod regressor;
 pub mod spatial;
 pub mod surface;
 #[cfg(feature = "urdf")]
