@@ -8,8 +8,9 @@
 //! arm with the identified bodies, with the exact ones and with the
 //! preset's, NN on and off.
 //!
-//! Also: the keys' errors at load, the waypoint columns an arm may take,
-//! and the example of docs/ROBOTS.md.
+//! The UR5 is identified from MuJoCo too (examples/mujoco_bridge.py on the
+//! true URDF). Also: the keys' errors at load, the waypoint columns an arm
+//! may take, and the example of docs/ROBOTS.md.
 
 mod support;
 
@@ -147,32 +148,68 @@ struct Measured {
     on_preset: f64,
 }
 
-/// Starts the plant on the true arm (with `sensors` layered), identifies
+/// What simulates the true arm.
+#[derive(Clone, Copy, PartialEq)]
+enum Device {
+    /// `nncomp-plant`.
+    Plant,
+    /// examples/mujoco_bridge.py: MuJoCo loads the true URDF.
+    MuJoCo,
+}
+
+/// Starts `device` on the true arm (with `sensors` layered), identifies
 /// it in lockstep, and runs the three nominal models in `nncomp sim` on
 /// the true arm.
-fn identify_and_run(arm: &Arm, label: &str, sensors: &str) -> Measured {
+fn identify_and_run(arm: &Arm, label: &str, sensors: &str, device: Device) -> Measured {
     let _ipc = shared();
     let id = instance(label);
     let scratch = Scratch::new(&id);
     let urdf = scratch.write("truth.urdf", &(arm.truth)());
     let truth = format!("[robot]\nurdf = {urdf:?}\n");
     let plant_config = scratch.write("plant.toml", &format!("{truth}{sensors}"));
-    let mut plant = Proc::spawn(
-        &scratch,
-        "plant",
-        PLANT,
-        &[
-            "--instance",
-            &id,
-            "--preset",
-            arm.preset,
-            "--config",
-            &plant_config,
-            "--no-watchdog",
-            "--json",
-        ],
-    );
-    plant.wait_for_log("plant running", |l| l.contains("plant running"));
+    let mut plant = match device {
+        Device::Plant => {
+            let mut p = Proc::spawn(
+                &scratch,
+                "plant",
+                PLANT,
+                &[
+                    "--instance",
+                    &id,
+                    "--preset",
+                    arm.preset,
+                    "--config",
+                    &plant_config,
+                    "--no-watchdog",
+                    "--json",
+                ],
+            );
+            p.wait_for_log("plant running", |l| l.contains("plant running"));
+            p
+        }
+        Device::MuJoCo => {
+            let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/mujoco_bridge.py");
+            let mut p = Proc::spawn(
+                &scratch,
+                "mujoco",
+                "python3",
+                &[
+                    script,
+                    "--instance",
+                    &id,
+                    "--preset",
+                    arm.preset,
+                    "--config",
+                    &plant_config,
+                    "--clock",
+                    "follow",
+                    "--no-watchdog",
+                ],
+            );
+            p.wait_for_log("that it is ready", |l| l.contains("mujoco_bridge: ready"));
+            p
+        }
+    };
     // The controller's side knows the shipped URDF (the preset's) and the
     // sensors' configuration, as a user's would.
     let identify_config = scratch.write("identify.toml", sensors);
@@ -283,7 +320,7 @@ fn check_fit(m: &Measured, joints: &[&str], max_residual: f64, off_ratio: f64) {
 
 #[test]
 fn planar3_s_bodies_come_back_from_a_plant_with_other_ones() {
-    let m = identify_and_run(&PLANAR3, "identify-planar3", "");
+    let m = identify_and_run(&PLANAR3, "identify-planar3", "", Device::Plant);
     check_fit(&m, &["joint1", "joint2", "joint3"], 1e-3, 1.2);
     // A planar 3R arm has 9 base parameters, and the motion (along the
     // wall and the tool's angle) excites them all.
@@ -302,7 +339,7 @@ const UR5_JOINTS: [&str; 6] = [
 
 #[test]
 fn the_ur5_s_bodies_come_back_from_a_plant_with_other_ones() {
-    let m = identify_and_run(&UR5, "identify-ur5", "");
+    let m = identify_and_run(&UR5, "identify-ur5", "", Device::Plant);
     check_fit(&m, &UR5_JOINTS, 1e-3, 1.2);
     assert_eq!(m.found["base_count"], 36);
 }
@@ -314,8 +351,19 @@ fn the_ur5_s_bodies_come_back_through_encoders_and_force_noise() {
     let sensors = "[plant.sensors]\nseed = 1\nforce_noise_sigma_n = 0.05\n\
                    force_resolution_n = 0.003125\nencoder_counts_per_rev = 131072\n\
                    velocity = \"differenced\"\n";
-    let m = identify_and_run(&UR5, "identify-ur5-sensors", sensors);
+    let m = identify_and_run(&UR5, "identify-ur5-sensors", sensors, Device::Plant);
     check_fit(&m, &UR5_JOINTS, 1e-2, 2.0);
+}
+
+#[test]
+fn the_ur5_s_bodies_come_back_from_mujoco() {
+    // A plant nobody here wrote: MuJoCo loads the true URDF
+    // (examples/mujoco_arm.py) and integrates it with its own soft contact.
+    if !mujoco_ready("the_ur5_s_bodies_come_back_from_mujoco") {
+        return;
+    }
+    let m = identify_and_run(&UR5, "identify-ur5-mujoco", "", Device::MuJoCo);
+    check_fit(&m, &UR5_JOINTS, 1e-3, 1.2);
 }
 
 #[test]
