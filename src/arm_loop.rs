@@ -162,8 +162,9 @@ impl<const N: usize, const P: usize> ArmLoop<N, P> {
 
     /// One sample: read the plant's sensors at `t_k`, hand the reading on
     /// as the joint state, run the law, integrate one sample under the
-    /// torque held (the plant's safe torque once released, as the runtime
-    /// applies a disabled command). Allocation-free.
+    /// torque held (the plant's safe torque once released, with its holding
+    /// torque against gravity, as the runtime applies a disabled command).
+    /// Allocation-free.
     pub fn step(&mut self) -> Result<ArmStep<N, P>, SimError> {
         let m = self.plant.measure();
         let state = m.joint_state(m.flags(), 0, 0, 0);
@@ -172,8 +173,9 @@ impl<const N: usize, const P: usize> ArmLoop<N, P> {
         let out = self.controller.update(&meas, &desired)?;
         if out.phase == Phase::Released {
             let (kind, damping) = self.safe_torque;
-            let tau = kind.torque(damping, m.dq_rad_s);
-            self.plant.step(&SVector::<f64, N>::from(tau))?;
+            let tau =
+                SVector::<f64, N>::from(kind.torque(damping, m.dq_rad_s)) + self.plant.holding();
+            self.plant.step(&tau)?;
         } else {
             self.plant.step(&out.u)?;
         }

@@ -186,6 +186,71 @@ fn a_free_run_plant_started_2_s_early_gives_no_jump() {
     }
 }
 
+/// A URDF arm under gravity started first: before any command the plant
+/// applies its safe torque, which now holds the arm against gravity
+/// (`Bridge::holding_torque`, the simulated arm's `g(q)`). The UR5 of
+/// ur5-table stood 2 s on its own and fell along the table before (the
+/// controller then started 0.0188 from the singularity guard and stopped
+/// at once); now its joints stay put and the controller's first 100
+/// cycles track as from rest.
+#[test]
+fn a_free_run_ur5_started_2_s_early_holds_itself_against_gravity() {
+    let _ipc = shared();
+    let id = instance("ur5-early");
+    let scratch = Scratch::new(&id);
+    let config = scratch.write("run.toml", "");
+    let mut p = plant(
+        &scratch,
+        &id,
+        &config,
+        &["--preset", "ur5-table", "--clock", "free-run"],
+    );
+    let monitor = StateMonitorPorts::open(&id).expect("monitor ports");
+    let mut first: Option<[f64; 8]> = None;
+    let (mut last, mut plant_time_s) = ([0.0; 8], 0.0);
+    wait_for("the plant's clock to pass 2 s", || {
+        while let Ok(Some(s)) = monitor.receive() {
+            first.get_or_insert(s.q_rad);
+            last = s.q_rad;
+            plant_time_s = s.time_s;
+        }
+        plant_time_s >= 2.0
+    });
+    drop(monitor);
+    let first = first.expect("states");
+    let moved = first
+        .iter()
+        .zip(&last)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!("the UR5 alone for {plant_time_s:.3} s: joints moved up to {moved:.3e} rad");
+    assert!(
+        moved < 1e-6,
+        "the joints moved {moved} rad in {plant_time_s} s without a controller"
+    );
+    let mut ctl = Proc::spawn(
+        &scratch,
+        "nncomp-controller",
+        CONTROLLER,
+        &[
+            "--instance",
+            &id,
+            "--preset",
+            "ur5-table",
+            "--realtime",
+            "--duration",
+            "0.3",
+            "--json",
+        ],
+    );
+    ctl.wait_for_code(0);
+    let summary = ctl.json();
+    assert_eq!(summary["error"], serde_json::Value::Null, "{summary}");
+    assert_eq!(u64_of(&summary, "commands_refused"), 0, "{summary}");
+    p.signal(libc::SIGTERM);
+    p.wait_for_code(0);
+}
+
 // The papercuts a newcomer hit (issue 22, item 5), each with its test.
 
 /// iceoryx2 warned "No config file was loaded" in every process of every

@@ -223,6 +223,19 @@ pub trait Bridge<const N: usize = 2> {
     /// Real-time, as [`Bridge::read`].
     fn write(&mut self, torque_nm: [f64; N]) -> Result<(), Fault>;
 
+    /// The torque that holds the device where it is against gravity, N m
+    /// (the contract's signs), which the runtime adds to its safe torque
+    /// (docs/SAFETY.md, "The safe torque"): what a real arm's drive does in
+    /// gravity compensation, so that an arm without a valid command stays
+    /// where it is instead of falling. The default is none: the five-bar
+    /// moves in a horizontal plane, and a device that holds itself (brakes,
+    /// its own drive) needs none from the runtime. The simulated URDF arm
+    /// gives `g(q)` of its true chain at the current sample instant.
+    /// Real-time, as [`Bridge::read`].
+    fn holding_torque(&self) -> [f64; N] {
+        [0.0; N]
+    }
+
     /// Active to inactive: disable the drives (brakes on, if any). The
     /// runtime has written the safe torque just before. Not real-time.
     fn deactivate(&mut self) -> Result<(), BridgeError> {

@@ -450,8 +450,8 @@ pub struct Unusable {
     /// The plant clipped the torque, held the last one or tripped its
     /// watchdog, or the bridge reported a fault.
     pub not_as_sent: usize,
-    /// No enabled command answering this state was recorded, or a state
-    /// is missing (lost by the recorder).
+    /// The command the plant applied was not recorded or was disabled,
+    /// or a state is missing (lost by the recorder).
     pub unmatched: usize,
 }
 
@@ -468,9 +468,11 @@ impl Unusable {
 }
 
 /// The clean stretches of a recording: consecutive joint states, each
-/// next one saying the plant applied, unclipped and in time, an enabled
-/// command computed from this one; the torque of a sample is that
-/// command's. Also what was left out, and why.
+/// next one saying the plant applied an enabled command unclipped (the
+/// one of its `last_command_sequence`: computed from this state, or in
+/// free-run the last one again when the next was late, which the plant
+/// keeps applying); the torque of a sample is that command's. Also what
+/// was left out, and why.
 pub fn segments(states: &[JointState], commands: &[TorqueCommand]) -> (Vec<Vec<Sample>>, Unusable) {
     let torque: HashMap<u64, &TorqueCommand> = commands.iter().map(|c| (c.sequence, c)).collect();
     let mut by_sequence: Vec<&JointState> = states.iter().collect();
@@ -488,7 +490,7 @@ pub fn segments(states: &[JointState], commands: &[TorqueCommand]) -> (Vec<Vec<S
         let (now, next) = (pair[0], pair[1]);
         let applied = torque
             .get(&next.last_command_sequence)
-            .filter(|c| c.flags & command_flags::ENABLE != 0 && c.state_sequence == now.sequence);
+            .filter(|c| c.flags & command_flags::ENABLE != 0);
         let usable = if next.flags & state_flags::COMMAND_REJECTED != 0 {
             unusable.refused += 1;
             None

@@ -17,11 +17,17 @@ use crate::bridge::{Bridge, Fault, MAX_TRANSIENT_IN_ROW};
 
 impl<B: Bridge<N>, const N: usize> PlantRuntime<B, N> {
     /// The safe torque for the state of the last reading (the damping uses
-    /// `q'` at the start of the sample).
+    /// `q'` at the start of the sample), plus the bridge's holding torque
+    /// against gravity ([`Bridge::holding_torque`]).
     pub(super) fn safe_torque(&self) -> [f64; N] {
-        self.settings
+        let mut tau = self
+            .settings
             .safe_torque
-            .torque(self.settings.safe_damping_nm_s, self.last.dq_rad_s)
+            .torque(self.settings.safe_damping_nm_s, self.last.dq_rad_s);
+        for (t, g) in tau.iter_mut().zip(self.bridge.holding_torque()) {
+            *t += g;
+        }
+        tau
     }
 
     /// Sets the per-sample flags for a sample that runs `torque`.

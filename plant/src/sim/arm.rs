@@ -141,6 +141,12 @@ impl<const N: usize, const P: usize> ArmSim<N, P> {
         self.wall.state()
     }
 
+    /// The torque that holds the arm against gravity where it is: `g(q)`
+    /// of its true chain ([`Bridge::holding_torque`]).
+    pub fn holding(&self) -> SVector<f64, N> {
+        self.arm.chain().gravity_torque(&self.state().q)
+    }
+
     /// The true arm against its plane.
     pub fn wall(&self) -> &ArmWall<N, P> {
         &self.wall
@@ -204,5 +210,11 @@ impl<const N: usize, const P: usize> Bridge<N> for ArmSim<N, P> {
         self.step(&SVector::<f64, N>::from(torque_nm))
             .map(|_| ())
             .map_err(bridge_fault)
+    }
+
+    /// `g(q)` of the true chain at the current sample instant (RNEA at
+    /// rest; stack only).
+    fn holding_torque(&self) -> [f64; N] {
+        self.holding().into()
     }
 }
