@@ -641,8 +641,12 @@ fn a_ur5_run_recorded_to_mcap_names_its_six_joints_and_its_wrench_frame() {
                     ];
                     let norm = f.iter().map(|x| x * x).sum::<f64>().sqrt();
                     let lambda = s.fields["contact_force_n"];
+                    // The wrench is R^T lambda n: |F| = |lambda| (lambda < 0
+                    // on the rigid table after the sign-off, where the safe
+                    // torque holds the arm against gravity and lifts a
+                    // little).
                     assert!(
-                        (norm - lambda).abs() <= 1e-9 * lambda.abs().max(1.0),
+                        (norm - lambda.abs()).abs() <= 1e-9 * lambda.abs().max(1.0),
                         "|F| = {norm}, lambda = {lambda}"
                     );
                 }
