@@ -239,12 +239,19 @@ fn identify_and_run(arm: &Arm, label: &str, sensors: &str, device: Device) -> Me
     let identified = std::fs::read_to_string(&snippet).expect("the snippet was written");
 
     let with = |nominal: &str| format!("{truth}{sensors}{nominal}");
-    let exact = "[controller]\nnominal_inertia_scale = 1.0\n";
+    // The exact model: the true URDF unscaled (in the overlay's own
+    // [controller] table when it has one).
+    let scale = "[controller]\nnominal_inertia_scale = 1.0\n";
+    let exact = if sensors.contains("[controller]\n") {
+        format!("{truth}{}", sensors.replace("[controller]\n", scale))
+    } else {
+        with(scale)
+    };
     let preset = preset_links(arm);
     let p = arm.preset;
     let m = Measured {
         off_identified: position_error(&scratch, p, "off-id", &with(&identified), false),
-        off_exact: position_error(&scratch, p, "off-exact", &with(exact), false),
+        off_exact: position_error(&scratch, p, "off-exact", &exact, false),
         off_preset: position_error(&scratch, p, "off-preset", &with(&preset), false),
         on_identified: position_error(&scratch, p, "on-id", &with(&identified), true),
         on_preset: position_error(&scratch, p, "on-preset", &with(&preset), true),
@@ -326,6 +333,24 @@ fn planar3_s_bodies_come_back_from_a_plant_with_other_ones() {
     // wall and the tool's angle) excites them all.
     assert_eq!(m.found["base_count"], 9);
     assert_eq!(m.found["excited"], 9);
+}
+
+/// robust-case1's plant and law settings over planar3-wall (as
+/// tests/arm_two_process.rs runs it): the compliant plane from 5 mm off
+/// it, the contact phases, encoders, differenced velocity, force noise.
+const ROBUST: &str = "[plant]\ninitial_gap_m = 0.005\n\
+[plant.contact]\nmodel = \"compliant\"\nstiffness_n_per_m = 1e5\nsubsteps = 10\n\
+[plant.sensors]\nforce_noise_sigma_n = 0.05\nforce_resolution_n = 0.003125\n\
+encoder_counts_per_rev = 131072\nvelocity = \"differenced\"\n\
+[controller]\nlambda2 = 0.3\nk_f = 20.0\nk_n = 300.0\nmax_constraint_error_m = 0.01\n\
+[controller.filters]\nforce_cutoff_hz = 30.0\nvelocity_cutoff_hz = 30.0\n\
+[controller.contact]\nphases = true\napproach_speed_m_s = 0.005\nloss_time_s = 0.1\n\
+[controller.nn]\nsigma_mod = 0.01\n";
+
+#[test]
+fn planar3_s_bodies_come_back_on_a_compliant_wall_through_noisy_sensors() {
+    let m = identify_and_run(&PLANAR3, "identify-planar3-robust", ROBUST, Device::Plant);
+    check_fit(&m, &["joint1", "joint2", "joint3"], 1e-2, 1.2);
 }
 
 const UR5_JOINTS: [&str; 6] = [

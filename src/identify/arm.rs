@@ -36,7 +36,7 @@ use serde_json::{json, Value};
 
 use super::excitation::{Multisine, COORDINATE_FACTORS, FREQUENCIES_HZ, TORQUE_SHARE};
 use super::fit::{zero_phase, FitError, FitSettings, Sample, MAX_CONDITION};
-use super::{IdentifyError, IdentifyRequest, MAX_RESIDUAL, MIN_FORCE_N};
+use super::{IdentifyError, IdentifyRequest, With, MAX_RESIDUAL, MIN_FORCE_N};
 use crate::controller::nominal_arm::LinkInertia;
 use crate::experiment::Config;
 use crate::model::chain::{ChainDescription, SerialChain};
@@ -634,19 +634,17 @@ impl ArmIdentified {
             "force_rms_n": f.force_rms_n,
             "unphysical_bodies": f.unphysical,
             "rows": f.rows,
-            "states": self.states,
-            "samples": self.samples,
-            "samples_refused": self.unusable.refused,
-            "samples_not_as_sent": self.unusable.not_as_sent,
-            "samples_unmatched": self.unusable.unmatched,
-            "duration_s": req.duration_s,
-            "range_m": req.range_m,
-            "max_speed_m_s": req.max_speed_m_s,
             "range_rad": req.range_rad,
             "max_rate_rad_s": req.max_rate_rad_s,
             "frequencies_hz": self.motion.frequencies_hz(),
-            "nominal_torque_peak_nm": self.nominal_torque_nm,
         })
+        .with(super::run_facts(
+            req,
+            self.states,
+            self.samples,
+            &self.unusable,
+            self.nominal_torque_nm,
+        ))
     }
 
     /// The TOML snippet: every body as `[controller.nominal_links.<joint>]`.

@@ -105,16 +105,14 @@ impl Identified {
             "force_residual_rms_n": self.fit.force_residual_rms_n,
             "force_rms_n": self.fit.force_rms_n,
             "rows": self.fit.rows,
-            "states": self.states,
-            "samples": self.samples,
-            "samples_refused": self.unusable.refused,
-            "samples_not_as_sent": self.unusable.not_as_sent,
-            "samples_unmatched": self.unusable.unmatched,
-            "duration_s": req.duration_s,
-            "range_m": req.range_m,
-            "max_speed_m_s": req.max_speed_m_s,
-            "nominal_torque_peak_nm": self.nominal_torque_nm,
         })
+        .with(run_facts(
+            req,
+            self.states,
+            self.samples,
+            &self.unusable,
+            self.nominal_torque_nm,
+        ))
     }
 
     /// The TOML snippet for `[controller.nominal]`, to layer over a preset.
@@ -139,6 +137,44 @@ impl Identified {
             text.push_str(&format!("{k} = {x:.6}\n"));
         }
         text
+    }
+}
+
+/// What every `--json` object of `nncomp identify` says of the run: the
+/// samples and why some were left out, the motion's bounds, the nominal
+/// model's torque peak.
+fn run_facts(
+    req: &IdentifyRequest,
+    states: usize,
+    samples: usize,
+    unusable: &Unusable,
+    nominal_torque_nm: f64,
+) -> Value {
+    json!({
+        "states": states,
+        "samples": samples,
+        "samples_refused": unusable.refused,
+        "samples_not_as_sent": unusable.not_as_sent,
+        "samples_unmatched": unusable.unmatched,
+        "duration_s": req.duration_s,
+        "range_m": req.range_m,
+        "max_speed_m_s": req.max_speed_m_s,
+        "nominal_torque_peak_nm": nominal_torque_nm,
+    })
+}
+
+/// One JSON object with the keys of another added.
+trait With {
+    /// `self` with `other`'s keys.
+    fn with(self, other: Value) -> Value;
+}
+
+impl With for Value {
+    fn with(mut self, other: Value) -> Value {
+        if let (Some(map), Value::Object(more)) = (self.as_object_mut(), other) {
+            map.extend(more);
+        }
+        self
     }
 }
 
