@@ -137,6 +137,15 @@ impl Bridge for TemplateBridge {
         Ok(())
     }
 
+    /// Against gravity: the torque that holds the robot where it is, which
+    /// the runtime adds to its safe torque. A five-bar in a horizontal
+    /// plane needs none (this template's answer); an arm under gravity
+    /// returns its drive's gravity compensation at the last reading, or
+    /// none if its brakes or drive hold it (docs/SAFETY.md).
+    fn holding_torque(&self) -> [f64; 2] {
+        [0.0; 2]
+    }
+
     /// Disable the drives (brakes on). The runtime wrote the safe torque
     /// just before.
     fn deactivate(&mut self) -> Result<(), BridgeError> {

@@ -285,6 +285,16 @@ class MujocoArm:
         """C(q, q') q' + g(q): MuJoCo's qfrc_bias (its RNE with gravity)."""
         return self.data.qfrc_bias[self.dof_index].copy()
 
+    def gravity(self):
+        """g(q) at the current angles: MuJoCo's qfrc_bias at rest, in the
+        scratch data (the torque that holds the arm where it is, which the
+        bridge adds to its safe torque, as nncomp-plant's arm does)."""
+        s = self.scratch
+        s.qpos[:] = self.data.qpos
+        s.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, s)
+        return s.qfrc_bias[self.dof_index].copy()
+
     def tool_pose(self, q=None):
         """(tool point, tool link's rotation) in the base frame, at the
         current state or at `q`."""

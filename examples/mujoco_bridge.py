@@ -141,7 +141,8 @@ each axis read with the noise, bias and resolution (six draws after the
 normal force's), and `contact_force_n = n . R(q) f` at the measured
 angles. The safe torque
 ("damping": -D q', or "zero") uses the measured velocity, as nncomp-plant's
-runtime does.
+runtime does, plus for a URDF arm the torque that holds it against gravity
+where it is (MuJoCo's g(q), as nncomp-plant's arm adds its own).
 
 Stops on SIGTERM or SIGINT, after --commands N commands, or after --timeout
 seconds, then prints the wire module's JSON counters on stdout, with
@@ -710,10 +711,15 @@ class MujocoBridge(wire.Bridge):
         return self.last
 
     def safe(self):
+        """The safe torque: zero or damping, plus the torque that holds an
+        arm against gravity where it is (none for the five-bar, whose
+        plane is horizontal; docs/SAFETY.md)."""
         dq = self.last[1]
+        hold = getattr(self.sim, "gravity", None)
+        g = hold() if hold is not None else [0.0] * len(dq)
         if self.setup.safe_torque == "zero":
-            return tuple(0.0 for _ in dq)
-        return tuple(-self.setup.safe_damping * v for v in dq)
+            return tuple(float(gi) for gi in g)
+        return tuple(-self.setup.safe_damping * v + float(gi) for v, gi in zip(dq, g))
 
     def advance(self, torque):
         if not self.sim.step(torque if torque is not None else self.safe()):
