@@ -206,6 +206,17 @@ fn control_cycle_does_not_allocate() {
         "UR5: the NN learned"
     );
     assert_eq!(n, 0, "UR5 law + plant: {n} allocations in {CYCLES} cycles");
+    // The plant's safe torque of an arm: the holding torque against gravity
+    // (`Bridge::holding_torque`, RNEA at rest) the runtime adds to it, and a
+    // sample integrated under it.
+    let n = allocations_in(|| {
+        use nncomp::plant::bridge::Bridge;
+        for _ in 0..CYCLES {
+            let hold = black_box(ur5.plant.holding_torque());
+            black_box(ur5.plant.write(hold).expect("a held sample"));
+        }
+    });
+    assert_eq!(n, 0, "UR5 safe torque: {n} allocations in {CYCLES} cycles");
 
     for preset in [
         "tuned-case1",

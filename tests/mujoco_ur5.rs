@@ -14,6 +14,11 @@
 //!   contact is soft where the project's table is rigid, so equality to the
 //!   bit is not the claim).
 //!
+//! - started alone in free-run, with no controller, the bridge's safe
+//!   torque holds the UR5 against gravity (MuJoCo's `g(q)`): its joints do
+//!   not move (without it they drifted 0.049 rad in 2.5 s on MuJoCo's soft
+//!   table).
+//!
 //! Needs `python3` with `iceoryx2` 0.10.0 and `mujoco` (4.1.0 checked);
 //! without mujoco the tests print why they were skipped.
 
@@ -23,7 +28,9 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use serde_json::Value;
-use support::{instance, mujoco_ready, run_ok, shared, sim, u64_of, Scratch, NNCOMP};
+use support::{
+    instance, mujoco_ready, run_ok, shared, sim, u64_of, wait_for, Proc, Scratch, NNCOMP,
+};
 
 /// The claim of the model check: relative difference at most this.
 const MODEL_TOLERANCE: f64 = 1e-9;
@@ -220,4 +227,58 @@ fn ur5_table_on_mujoco_holds_contact_and_tracks_like_sim() {
             rel * 1e2
         );
     }
+}
+
+/// The bridge alone in free-run for 2 s of its own clock: the safe torque
+/// (damping plus MuJoCo's `g(q)`) holds the UR5 where it started.
+#[test]
+fn the_mujoco_ur5_alone_holds_itself_against_gravity() {
+    let test = "the_mujoco_ur5_alone_holds_itself_against_gravity";
+    if !mujoco_ready(test) {
+        return;
+    }
+    let _ipc = shared();
+    let id = instance("ur5-hold");
+    let scratch = Scratch::new(&id);
+    let script = script().display().to_string();
+    let mut bridge = Proc::spawn(
+        &scratch,
+        "mujoco",
+        "python3",
+        &[
+            &script,
+            "--instance",
+            &id,
+            "--preset",
+            "ur5-table",
+            "--clock",
+            "free-run",
+        ],
+    );
+    bridge.wait_for_log("that it is ready", |l| l.contains("mujoco_bridge: ready"));
+    let monitor = nncomp::transport::StateMonitorPorts::open(&id).expect("monitor ports");
+    let mut first: Option<[f64; 8]> = None;
+    let (mut last, mut time_s) = ([0.0; 8], 0.0);
+    wait_for("the bridge's clock to pass 2 s", || {
+        while let Ok(Some(s)) = monitor.receive() {
+            first.get_or_insert(s.q_rad);
+            last = s.q_rad;
+            time_s = s.time_s;
+        }
+        time_s >= 2.0
+    });
+    drop(monitor);
+    let first = first.expect("states");
+    let moved = first
+        .iter()
+        .zip(&last)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!("MuJoCo's UR5 alone for {time_s:.3} s: joints moved up to {moved:.3e} rad");
+    assert!(
+        moved < 1e-6,
+        "the joints moved {moved} rad in {time_s} s without a controller"
+    );
+    bridge.signal(libc::SIGTERM);
+    bridge.wait();
 }
