@@ -213,7 +213,8 @@ fn control_cycle_does_not_allocate() {
         use nncomp::plant::bridge::Bridge;
         for _ in 0..CYCLES {
             let hold = black_box(ur5.plant.holding_torque());
-            black_box(ur5.plant.write(hold).expect("a held sample"));
+            ur5.plant.write(hold).expect("a held sample");
+            black_box(ur5.plant.state());
         }
     });
     assert_eq!(n, 0, "UR5 safe torque: {n} allocations in {CYCLES} cycles");
