@@ -11,7 +11,10 @@ use std::process::Command;
 
 use nncomp::transport::StateMonitorPorts;
 use support::conform::conform;
-use support::{instance, shared, u64_of, wait_for, Proc, Scratch, CONTROLLER, NNCOMP, PLANT};
+use support::{
+    instance, joints_moved_until, shared, u64_of, wait_for, Proc, Scratch, CONTROLLER, NNCOMP,
+    PLANT,
+};
 
 /// A plant of `config` on `id`, `clock` follow or free-run, JSON summary.
 fn plant(scratch: &Scratch, id: &str, config: &str, extra: &[&str]) -> Proc {
@@ -205,24 +208,7 @@ fn a_free_run_ur5_started_2_s_early_holds_itself_against_gravity() {
         &config,
         &["--preset", "ur5-table", "--clock", "free-run"],
     );
-    let monitor = StateMonitorPorts::open(&id).expect("monitor ports");
-    let mut first: Option<[f64; 8]> = None;
-    let (mut last, mut plant_time_s) = ([0.0; 8], 0.0);
-    wait_for("the plant's clock to pass 2 s", || {
-        while let Ok(Some(s)) = monitor.receive() {
-            first.get_or_insert(s.q_rad);
-            last = s.q_rad;
-            plant_time_s = s.time_s;
-        }
-        plant_time_s >= 2.0
-    });
-    drop(monitor);
-    let first = first.expect("states");
-    let moved = first
-        .iter()
-        .zip(&last)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let (moved, plant_time_s) = joints_moved_until(&id, 2.0);
     eprintln!("the UR5 alone for {plant_time_s:.3} s: joints moved up to {moved:.3e} rad");
     assert!(
         moved < 1e-6,

@@ -29,7 +29,7 @@ use std::process::Command;
 
 use serde_json::Value;
 use support::{
-    instance, mujoco_ready, run_ok, shared, sim, u64_of, wait_for, Proc, Scratch, NNCOMP,
+    instance, joints_moved_until, mujoco_ready, run_ok, shared, sim, u64_of, Proc, Scratch, NNCOMP,
 };
 
 /// The claim of the model check: relative difference at most this.
@@ -256,24 +256,7 @@ fn the_mujoco_ur5_alone_holds_itself_against_gravity() {
         ],
     );
     bridge.wait_for_log("that it is ready", |l| l.contains("mujoco_bridge: ready"));
-    let monitor = nncomp::transport::StateMonitorPorts::open(&id).expect("monitor ports");
-    let mut first: Option<[f64; 8]> = None;
-    let (mut last, mut time_s) = ([0.0; 8], 0.0);
-    wait_for("the bridge's clock to pass 2 s", || {
-        while let Ok(Some(s)) = monitor.receive() {
-            first.get_or_insert(s.q_rad);
-            last = s.q_rad;
-            time_s = s.time_s;
-        }
-        time_s >= 2.0
-    });
-    drop(monitor);
-    let first = first.expect("states");
-    let moved = first
-        .iter()
-        .zip(&last)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let (moved, time_s) = joints_moved_until(&id, 2.0);
     eprintln!("MuJoCo's UR5 alone for {time_s:.3} s: joints moved up to {moved:.3e} rad");
     assert!(
         moved < 1e-6,

@@ -446,6 +446,30 @@ pub fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
     }
 }
 
+/// Watches the joint states of instance `id` (as a monitor) until its
+/// clock passes `seconds`; the largest change of any joint angle from the
+/// first state seen to the last, rad, and the last state's time, s.
+pub fn joints_moved_until(id: &str, seconds: f64) -> (f64, f64) {
+    let monitor = nncomp::transport::StateMonitorPorts::open(id).expect("monitor ports");
+    let mut first: Option<[f64; 8]> = None;
+    let (mut last, mut time_s) = ([0.0; 8], 0.0);
+    wait_for(&format!("the plant's clock to pass {seconds} s"), || {
+        while let Ok(Some(s)) = monitor.receive() {
+            first.get_or_insert(s.q_rad);
+            last = s.q_rad;
+            time_s = s.time_s;
+        }
+        time_s >= seconds
+    });
+    let first = first.expect("states");
+    let moved = first
+        .iter()
+        .zip(&last)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    (moved, time_s)
+}
+
 /// The raw text of each top-level value of a JSON object, so that numbers
 /// can be compared by their exact decimal text (serde_json's default parser
 /// is not guaranteed to round-trip every f64; the std parser is correctly
