@@ -304,7 +304,8 @@ fn run(session: &mut Session) -> Result<CheckResult, String> {
             opts.hold_periods,
         ));
     }
-    if med.is_finite() && kept_med < MIN_KEPT {
+    let slow_clock = med.is_finite() && kept_med < MIN_KEPT;
+    if slow_clock {
         problems.push(format!(
             "while tripped under foreign traffic the plant kept {:.0} % of its periods (median; at least {:.0} %): foreign commands slow its clock",
             kept_med * 100.0,
@@ -370,6 +371,10 @@ fn run(session: &mut Session) -> Result<CheckResult, String> {
                 .collect::<Vec<_>>(),
         )
         .with("kept_median", kept_med)
+        // Whether the clock's share is the check's only problem: every
+        // other condition (no foreign command answered, every try tripped
+        // within the window, the checker's command cleared it) held.
+        .with("slow_clock_only", slow_clock && problems.len() == 1)
         .with(
             "foreign_sent",
             tries.iter().map(|t| t.foreign_sent).collect::<Vec<_>>(),
